@@ -11,12 +11,13 @@ that a damped lower level can never disturb a higher one.
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
 
 from solvers.linalg import NOISE_FLOOR, truncated_svd
-from solvers.pinv_kernel import pinv_recursion
+from solvers.pinv_kernel import pinv_recursion_into, workspace_size
 from stc.errors import ConfigError
 from stc.hierarchy import Hierarchy, Solution, Status
 
@@ -44,6 +45,7 @@ class PinvResolver:
             raise ConfigError("resolver.damping", f"must be >= 0, got {damping!r}")
         self.rtol = float(rtol)
         self.damping = float(damping)
+        self._key: tuple | None = None
 
     def solve(self, hierarchy: Hierarchy) -> Solution:
         if self.kernel == "jacobi":
@@ -78,30 +80,39 @@ class PinvResolver:
 
     def _solve_compiled(self, hierarchy: Hierarchy) -> Solution:
         t0 = time.perf_counter()
-        As, bs, offsets = [], [], [0]
-        for lv in hierarchy.levels:
-            a, bb = lv.stacked()
-            As.append(a)
-            bs.append(bb)
-            offsets.append(offsets[-1] + a.shape[0])
-        A = np.concatenate(As, axis=0)  # concatenate: vstack's atleast_2d costs on this path
-        b = np.concatenate(bs)
-        x, ranks, res, converged = pinv_recursion(
-            A, b, np.array(offsets), self.rtol, NOISE_FLOOR, self.damping
+        A, b, offsets = hierarchy.stacked()
+        n, L = A.shape[1], len(offsets) - 1
+        work = self._buffers(n, L, A.shape[0])
+        x, ranks, res = self._x, self._ranks, self._res
+        converged = pinv_recursion_into(
+            A, b, offsets, self.rtol, NOISE_FLOOR, self.damping, work, x, ranks, res
         )
         if not converged:  # never seen on the test draws; the LAPACK path is the safe answer
             return self._solve_lapack(hierarchy)
-        ok = bool(np.all(np.isfinite(x)))
+        ok = math.isfinite(x.sum())  # a sum is finite only if every entry is
         return Solution(
-            x=x if ok else np.full(hierarchy.n, np.nan),
+            x=x.copy() if ok else np.full(n, np.nan),
             status=Status.SOLVED if ok else Status.FAILED,
-            level_residuals=res,
+            level_residuals=res.copy(),
             level_ranks=tuple(ranks.tolist()),
-            active_rows=tuple(lv.active_switching_rows() for lv in hierarchy.levels),
+            active_rows=hierarchy.active_switching_rows(),
             solve_time_s=time.perf_counter() - t0,
             failed_level=None if ok else 0,
             message="" if ok else "pinv: the answer is not finite",
         )
+
+    def _buffers(self, n: int, levels: int, m: int) -> np.ndarray:
+        """The kernel's work and output arrays, kept while the shape stays (no per-tick churn).
+
+        They make a resolver instance unsafe to share between threads; one per controller.
+        """
+        key = (n, levels, m)
+        if key != self._key:
+            self._key = key
+            self._work = np.empty(workspace_size(n, m))  # all m rows bound any level's
+            self._x, self._res = np.empty(n), np.empty(levels)
+            self._ranks = np.empty(levels, np.int64)
+        return self._work
 
     def __repr__(self) -> str:
         return f"PinvResolver(rtol={self.rtol}, damping={self.damping}, kernel={self.kernel!r})"

@@ -73,35 +73,74 @@ def _jacobi_rows(M, R, W, d):  # pragma: no cover - compiled
     return False
 
 
+def workspace_size(n: int, m_max: int) -> int:
+    """Length of the flat float work array :func:`pinv_recursion_into` needs."""
+    return n * n + 2 * m_max * n + m_max * m_max + 3 * m_max + 2 * n
+
+
 @njit(cache=True)
 def pinv_recursion(A, b, offsets, rtol, noise_floor, damping):  # pragma: no cover - compiled
-    """000 eq. (6)-(7) on the stacked rows ``A`` (levels between ``offsets``).
+    """000 eq. (6)-(7) on the stacked rows ``A`` (levels between ``offsets``), allocating.
 
-    Plain loops and one set of work arrays: at these sizes a BLAS call or an allocation costs
-    more than the arithmetic. Returns ``(x, ranks, residuals, converged)``.
+    Returns ``(x, ranks, residuals, converged)``; see :func:`pinv_recursion_into`.
     """
     m, n = A.shape
     L = offsets.shape[0] - 1
-    x = np.zeros(n)  # 000 eq. (6): x_0 = 0
-    N = np.eye(n)  # 000 eq. (7): N_0 = I
-    ranks = np.zeros(L, np.int64)
-    res = np.zeros(L)
     m_max = 0
     for i in range(L):
         m_max = max(m_max, offsets[i + 1] - offsets[i])
-    M = np.empty((m_max, n))
-    R = np.empty((m_max, m_max))
-    W = np.empty((m_max, n))
-    e = np.empty(m_max)
-    s = np.empty(m_max)
-    dnorm = np.empty(m_max)
-    v = np.empty(n)
-    Nv = np.empty(n)
+    work = np.empty(n * n + 2 * m_max * n + m_max * m_max + 3 * m_max + 2 * n)
+    x = np.empty(n)
+    ranks = np.empty(L, np.int64)
+    res = np.empty(L)
+    converged = pinv_recursion_into(A, b, offsets, rtol, noise_floor, damping, work, x, ranks, res)
+    return x, ranks, res, converged
+
+
+@njit(cache=True)
+def pinv_recursion_into(
+    A, b, offsets, rtol, noise_floor, damping, work, x, ranks, res
+):  # pragma: no cover - compiled
+    """000 eq. (6)-(7) into caller-owned ``x``, ``ranks``, ``res``; returns ``converged``.
+
+    Plain loops on one flat work array (:func:`workspace_size`) owned by the caller: at these
+    sizes a BLAS call, an allocation or boxing a returned array costs more than the arithmetic.
+    Two exact shortcuts: the first level with rows sees ``N = I`` (no product), and a level
+    that finds no free space left (the ranks above add up to ``n``) has rank 0 without an SVD:
+    its ``A N`` is rounding noise, which the noise floor would drop anyway.
+    """
+    m, n = A.shape
+    L = offsets.shape[0] - 1
+    m_max = 0
+    for i in range(L):
+        m_max = max(m_max, offsets[i + 1] - offsets[i])
+    o = 0
+    N = work[o : o + n * n].reshape((n, n))
+    o += n * n
+    M = work[o : o + m_max * n].reshape((m_max, n))
+    o += m_max * n
+    W = work[o : o + m_max * n].reshape((m_max, n))
+    o += m_max * n
+    R = work[o : o + m_max * m_max].reshape((m_max, m_max))
+    o += m_max * m_max
+    e = work[o : o + m_max]
+    s = work[o + m_max : o + 2 * m_max]
+    dnorm = work[o + 2 * m_max : o + 3 * m_max]
+    o += 3 * m_max
+    v = work[o : o + n]
+    Nv = work[o + n : o + 2 * n]
+    x[:] = 0.0  # 000 eq. (6): x_0 = 0
+    N[:, :] = 0.0  # 000 eq. (7): N_0 = I
+    for p in range(n):
+        N[p, p] = 1.0
+    identity = True  # N is still exactly I
+    free = n  # dimension of the space the levels above left free
     converged = True
     for i in range(L):
         r0 = offsets[i]
         mi = offsets[i + 1] - r0
-        if mi == 0:
+        ranks[i] = 0
+        if mi == 0 or free == 0:
             continue
         scale = 0.0
         for a in range(mi):  # M = A_i N_{i-1}, e = b_i - A_i x_{i-1}
@@ -111,6 +150,10 @@ def pinv_recursion(A, b, offsets, rtol, noise_floor, damping):  # pragma: no cov
                 scale += aq * aq
                 acc_e -= aq * x[q]
             e[a] = acc_e
+            if identity:
+                for q in range(n):
+                    M[a, q] = A[r0 + a, q]
+                continue
             for q in range(n):
                 acc = 0.0
                 for p in range(n):
@@ -148,6 +191,8 @@ def pinv_recursion(A, b, offsets, rtol, noise_floor, damping):  # pragma: no cov
                 for q in range(n):
                     N[p, q] -= Nv[p] * v[q]
         ranks[i] = r
+        free -= r
+        identity = identity and r == 0
     for i in range(L):
         acc = 0.0
         for a in range(offsets[i], offsets[i + 1]):
@@ -156,4 +201,4 @@ def pinv_recursion(A, b, offsets, rtol, noise_floor, damping):  # pragma: no cov
                 d += A[a, q] * x[q]
             acc += d * d
         res[i] = np.sqrt(acc)
-    return x, ranks, res, converged
+    return converged

@@ -146,7 +146,7 @@ class Level:
 class Hierarchy:
     """Levels in strict priority order, index 0 the highest."""
 
-    __slots__ = ("levels",)
+    __slots__ = ("levels", "_no_switching")
 
     def __init__(self, levels: Sequence[Level]):
         self.levels = list(levels)
@@ -158,6 +158,9 @@ class Hierarchy:
                 raise StcError(f"hierarchy level {i}: expected Level, got {type(lv).__name__}")
             if lv.n != n:
                 raise ShapeError(f"hierarchy level {i} ({lv.name!r})", f"(*, {n})", (lv.m, lv.n))
+        switching = any(t.switching is not None for lv in self.levels for t in lv.tasks)
+        # without switching rows every solve reports the same empty active sets: built once
+        self._no_switching = None if switching else (_NO_ROWS,) * len(self.levels)
 
     @property
     def n(self) -> int:
@@ -165,6 +168,31 @@ class Hierarchy:
 
     def __len__(self) -> int:
         return len(self.levels)
+
+    def stacked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(A, b, offsets)``: every level's rows stacked, level ``i`` in rows
+        ``offsets[i]:offsets[i+1]``, inactive switching rows zeroed (002 eq. 9, 17)."""
+        As, bs, offsets = [], [], [0]
+        rows = 0
+        for lv in self.levels:
+            for t in lv.tasks:
+                if t.switching is None:  # the common case, without effective()'s call
+                    As.append(t.A)
+                    bs.append(t.b)
+                else:
+                    a, bb = t.effective()
+                    As.append(a)
+                    bs.append(bb)
+                rows += t.A.shape[0]
+            offsets.append(rows)
+        # one concatenate for all tasks: vstack's atleast_2d and per-level stacks cost on this path
+        return np.concatenate(As, axis=0), np.concatenate(bs), np.array(offsets)
+
+    def active_switching_rows(self) -> tuple[np.ndarray, ...]:
+        """Per level, the indices of its active switching rows (see :class:`Level`)."""
+        if self._no_switching is not None:
+            return self._no_switching
+        return tuple(lv.active_switching_rows() for lv in self.levels)
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
         """Euclidean residual ``||A_i x - b_i||`` of every level (inactive rows zeroed)."""

@@ -117,3 +117,23 @@ def test_damped_kernels_agree(kernel):
     h = Hierarchy([Level([Task([[1.0, 0.0]], [1.0])]), Level([Task([[1.0, 1.0]], [5.0])])])
     x = PinvResolver(damping=0.1, kernel=kernel).solve(h).x
     assert x[0] == pytest.approx(1.0 / 1.01)
+
+
+def test_levels_below_a_full_rank_stack_get_rank_zero_and_reuse_buffers():
+    """No free space left: the kernel skips the level (rank 0), as the LAPACK path decides."""
+    rng = np.random.default_rng(7)
+    r, ref = PinvResolver(), PinvResolver(kernel="lapack")
+    for _ in range(3):  # the same shapes: the resolver's buffers are reused between solves
+        A1, A2 = rng.standard_normal((4, 6)), rng.standard_normal((3, 6))
+        h = Hierarchy(
+            [
+                Level([Task(A1, rng.standard_normal(4))]),
+                Level([Task(A2, rng.standard_normal(3))]),
+                Level([Task(np.eye(6), rng.standard_normal(6))]),
+            ]
+        )
+        sol, want = r.solve(h), ref.solve(h)
+        assert sol.level_ranks == want.level_ranks == (4, 2, 0)
+        np.testing.assert_allclose(sol.x, want.x, rtol=0, atol=1e-12)
+        np.testing.assert_allclose(sol.level_residuals, want.level_residuals, atol=1e-12)
+        assert sol.x is not r.solve(h).x  # each Solution owns its x
