@@ -25,7 +25,6 @@ The state is explicit (``state``, ``reset``) so that a run can be inspected and 
 from __future__ import annotations
 
 import math
-from collections import deque
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -85,7 +84,10 @@ class SwitchingGain:
         self.adapted = (  # M5: Wbar per row (line 11) or u+ (eq. 17); M1-M4 unused
             self.W.copy() if self.p.per_row else np.array([self.p.u_plus])
         )
-        self.signs: deque = deque(maxlen=self.p.relax + 1)
+        # sign(phi) of the last relax + 1 samples, a ring buffer (order is irrelevant to the
+        # both-signs test; the last two are found from the count)
+        self.signs = np.zeros((self.p.relax + 1, self.rows))
+        self.samples = 0
         self.gain = self._gain(np.zeros(self.rows), first=True)
 
     @property
@@ -134,13 +136,16 @@ class SwitchingGain:
         p = self.p
         if first:
             return self.adapted * (p.u_plus if p.per_row else self.W)
-        self.signs.append(np.sign(phi))
-        if len(self.signs) >= 2:
-            window = np.array(self.signs)  # (samples, rows)
+        size = len(self.signs)
+        now = np.sign(phi)
+        self.signs[self.samples % size] = now
+        self.samples += 1
+        if self.samples >= 2:
+            window = self.signs if self.samples >= size else self.signs[: self.samples]
             crossed = (window.max(axis=0) > 0) & (window.min(axis=0) < 0)  # both signs seen
             # sign(phi(k)) sign(phi(k-1)) of eq. (17): -1 crossed, +1 not crossed, 0 when phi(k)
             # or phi(k-1) is exactly 0 (on the surface: eq. (17) leaves u+ unchanged)
-            on_surface = window[-1] * window[-2] == 0
+            on_surface = now * self.signs[(self.samples - 2) % size] == 0
             step = np.where(crossed, -1.0, np.where(on_surface, 0.0, 1.0))
             if not p.per_row:  # one u+: down if every row crossed, up if any row needs more
                 step = np.array([-1.0 if crossed.all() else float(step.max())])

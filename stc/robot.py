@@ -297,6 +297,21 @@ class Robot:
         J[3:] = rpy_rate_matrix(self._rpy(), inverse=True) @ (R @ Jn[3:])
         return J
 
+    def tool_state(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(J_n, J, p)`` from one kinematics pass: the tool-frame Jacobian (:meth:`jacobian`
+        with ``"tool"``), the analytic Jacobian (:meth:`analytic_jacobian`) and the pose
+        (:meth:`pose`), equal to theirs; a control tick needs all three."""
+        self._forward(q)
+        fid = self._fid["tool"]
+        Jn = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL)
+        oMf = self.data.oMf[fid]
+        R = oMf.rotation
+        rpy = self._rpy()
+        J = np.empty_like(Jn)
+        J[:3] = R @ Jn[:3]
+        J[3:] = rpy_rate_matrix(rpy, inverse=True) @ (R @ Jn[3:])
+        return Jn, J, np.concatenate([oMf.translation, rpy])
+
     def joint_origins(self, q) -> np.ndarray:
         """Origins of DH frames 0..n (base, each joint axis, flange), ``(n + 1, 3)``."""
         self._forward(q)

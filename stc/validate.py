@@ -20,6 +20,13 @@ def as_finite(field: str, value, ndim: int | None = None, shape: tuple | None = 
         ShapeError: wrong rank or shape.
         NonFiniteError: a NaN or Inf entry, with its index.
     """
+    if type(value) is np.ndarray and value.dtype == np.float64 and ndim in (None, value.ndim):
+        # the per-tick path: a float array whose sum is finite has only finite entries (NaN and
+        # Inf propagate; an overflow to Inf falls through to the full check below)
+        if shape is None or _shape_ok(shape, value.shape):
+            total = value.sum()
+            if total - total == 0.0:
+                return value
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
@@ -27,10 +34,7 @@ def as_finite(field: str, value, ndim: int | None = None, shape: tuple | None = 
     if ndim is not None and arr.ndim != ndim:
         raise ShapeError(field, f"{ndim}-D", arr.shape)
     if shape is not None:
-        ok = len(shape) == arr.ndim and all(
-            s is None or s == a for s, a in zip(shape, arr.shape, strict=True)
-        )
-        if not ok:
+        if not _shape_ok(shape, arr.shape):
             expected = "(" + ", ".join("*" if s is None else str(s) for s in shape) + ")"
             raise ShapeError(field, expected, arr.shape)
     bad = ~np.isfinite(arr)
@@ -38,6 +42,15 @@ def as_finite(field: str, value, ndim: int | None = None, shape: tuple | None = 
         index = tuple(np.argwhere(bad)[0])
         raise NonFiniteError(field, index, float(arr[index]))
     return arr
+
+
+def _shape_ok(shape: tuple, actual: tuple) -> bool:
+    if len(shape) != len(actual):
+        return False
+    for s, a in zip(shape, actual, strict=True):
+        if s is not None and s != a:
+            return False
+    return True
 
 
 def require(obj, prefix: str, keys, *, strict: bool) -> None:

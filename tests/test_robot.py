@@ -159,6 +159,34 @@ def test_puma_gravity_at_qn_matches_toolbox():
     np.testing.assert_allclose(tau, [0, 31.6399, 6.0351, 0, 0.0283, 0], atol=1e-4)
 
 
+def test_tool_state_is_the_three_separate_calls(robot, configs):
+    """One kinematics pass for a control tick: the same numbers as jacobian/analytic/pose."""
+    for q in configs[:10]:
+        Jn, J, p = robot.tool_state(q)
+        np.testing.assert_array_equal(Jn, robot.jacobian(q, "tool"))
+        np.testing.assert_array_equal(J, robot.analytic_jacobian(q))
+        np.testing.assert_array_equal(p, robot.pose(q))
+    with pytest.raises(NonFiniteError):
+        robot.tool_state(np.full(robot.n, np.nan))
+
+
+def test_validation_fast_path_still_names_bad_entries():
+    """as_finite's shortcut for float arrays (a finite sum) keeps every error it raised."""
+    from stc.validate import as_finite
+
+    a = np.ones((3, 4))
+    assert as_finite("a", a, ndim=2) is a  # no copy on the fast path
+    a[1, 2] = np.inf
+    with pytest.raises(NonFiniteError, match=r"\(1, 2\)"):
+        as_finite("a", a, ndim=2)
+    big = np.full(4, 1e308)  # finite entries whose sum overflows: the full check accepts them
+    assert as_finite("big", big, shape=(4,)) is big
+    with pytest.raises(ShapeError):
+        as_finite("a", np.ones(3), ndim=2)
+    with pytest.raises(ShapeError):
+        as_finite("a", np.ones((2, 3)), shape=(2, 4))
+
+
 def test_bad_q_shape_and_values():
     r = get_robot("kr6")
     with pytest.raises(ShapeError):

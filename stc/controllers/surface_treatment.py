@@ -35,7 +35,7 @@ from stc.robot import Robot
 from stc.rpy import rpy_to_matrix
 from stc.smc import equality_smc_task
 
-H_ROWS = (2, 3, 4)  # 000 eq. (26): z, alpha, beta of [v; w] in the tool frame
+H_ROWS = (2, 3, 4)  # 000 eq. (26): z, alpha, beta of [v; w] in the tool frame (contiguous)
 
 
 @dataclass
@@ -89,6 +89,8 @@ class SurfaceTreatment:
         self.q0 = np.asarray(params.q0)
         self.d_sigma, self.d_J = BackwardDifference(Ts), BackwardDifference(Ts)
         self.d_ref, self.dd_ref = BackwardDifference(Ts), BackwardDifference(Ts)
+        self.eye = np.eye(robot.n)  # level 3's A (000 eq. (31)), built once
+        self.eye.flags.writeable = False
         self.info: dict = {}
 
     def reset(self, m: Measurement) -> None:
@@ -98,6 +100,8 @@ class SurfaceTreatment:
             f.reset()
         self.start = self.robot.pose(m.q)  # [x y z roll pitch yaw]
         self.t0 = m.t
+        self.center = self.start[:2] + np.asarray(self.p.center_offset)
+        self.angle0 = math.atan2(*(self.start[:2] - self.center)[::-1])
 
     def reference(self, t: float) -> np.ndarray:
         """Pose reference: the start pose, its x-y moving on the circle after a wait."""
@@ -105,9 +109,9 @@ class SurfaceTreatment:
         if self.p.fixed_point:
             return p
         tau = max(0.0, t - self.t0 - self.p.circle_start_s)
-        c = self.start[:2] + np.asarray(self.p.center_offset)
-        a = math.atan2(*(self.start[:2] - c)[::-1]) + 2.0 * math.pi * tau / self.p.period
-        p[:2] = c + self.p.radius * np.array([math.cos(a), math.sin(a)])
+        a = self.angle0 + 2.0 * math.pi * tau / self.p.period
+        p[0] = self.center[0] + self.p.radius * math.cos(a)
+        p[1] = self.center[1] + self.p.radius * math.sin(a)
         return p
 
     def step(self, m: Measurement) -> Command:
@@ -116,12 +120,10 @@ class SurfaceTreatment:
         sigma = np.array([F[2] - P.Fz_ref, F[3], F[4]])  # 000 eq. (23)-(25)
         phi = sigma + self.Kc * self.d_sigma.update(sigma)  # 000 eq. (22)
         g = self.gain.update(phi)
-        Jn = robot.jacobian(m.q, "tool")
-        A1 = -self.Kc[:, None] * Jn[list(H_ROWS)]  # 000 eq. (27), sign: module docstring
+        Jn, J, pose = robot.tool_state(m.q)  # J_n, J = T J_n, p: one kinematics pass
+        A1 = -self.Kc[:, None] * Jn[H_ROWS[0] : H_ROWS[-1] + 1]  # 000 eq. (27), sign: docstring
         level1 = equality_smc_task(A1, phi, g, "force")  # 000 eq. (27)
-        J = robot.analytic_jacobian(m.q)
         Jdot = self.d_J.update(J)  # pseudo-code line 6
-        pose = robot.pose(m.q)
         p_ref = self.reference(m.t)
         pd_ref = self.d_ref.update(p_ref)  # pseudo-code line 4
         pdd_ref = self.dd_ref.update(pd_ref)  # pseudo-code line 5
@@ -130,7 +132,7 @@ class SurfaceTreatment:
         pdd_c = pdd_ref + P.K_Tv * (pd_ref - J @ m.qd) + P.K_Tp * e  # 000 eq. (30)
         level2 = Task(J, pdd_c - Jdot @ m.qd, "tracking")  # 000 eq. (29)
         b3 = -P.K3v * m.qd + P.K3p * (self.q0 - m.q)  # 000 eq. (31)
-        level3 = Task(np.eye(robot.n), b3, "posture")
+        level3 = Task(self.eye, b3, "posture")
         sol = self.resolver.solve(Hierarchy([Level([level1]), Level([level2]), Level([level3])]))
         if sol.level_ranks[0] < len(H_ROWS):
             # 000 section 4.4: L_g phi not full row rank (the resolver's own rank decision, the
