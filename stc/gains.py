@@ -100,7 +100,8 @@ class SwitchingGain:
         if phi.shape != (self.rows,):
             raise ConfigError("gains", f"phi has shape {phi.shape}, expected ({self.rows},)")
         gain = self._gain(phi, first=False)
-        if not np.all(np.isfinite(gain)):  # M3/M4: exp(|phi|) overflows past |phi| ~ 709
+        # M3/M4: exp(|phi|) overflows past |phi| ~ 709 (a finite sum proves every row finite)
+        if not math.isfinite(gain.sum()) and not np.all(np.isfinite(gain)):
             bad = int(np.flatnonzero(~np.isfinite(gain))[0])
             raise NonFiniteError(f"gains ({self.p.law}) for phi = {phi[bad]!r}", (bad,), gain[bad])
         self.gain = gain

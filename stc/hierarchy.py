@@ -16,7 +16,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 
 from stc.errors import ShapeError, SolverFailure, StcError
-from stc.validate import as_finite
+from stc.validate import as_finite, is_finite_float_array
 
 _NO_ROWS = np.zeros(0, dtype=int)
 _NO_ROWS.flags.writeable = False
@@ -39,9 +39,15 @@ class Task:
 
     def __init__(self, A, b, name: str = "task", switching=None):
         self.name = str(name)
-        self.A = as_finite(f"task {self.name!r}.A", A, ndim=2)
-        m = self.A.shape[0]
-        self.b = as_finite(f"task {self.name!r}.b", b, shape=(m,))
+        # the cheap check first: the field names of as_finite's messages cost more to format
+        # than a control tick's arrays cost to check
+        if not is_finite_float_array(A, 2):
+            A = as_finite(f"task {self.name!r}.A", A, ndim=2)
+        self.A = A
+        m = A.shape[0]
+        if not (is_finite_float_array(b, 1) and b.shape[0] == m):
+            b = as_finite(f"task {self.name!r}.b", b, shape=(m,))
+        self.b = b
         if switching is None:
             self.switching = None
         else:

@@ -7,6 +7,18 @@ import numpy as np
 from stc.errors import NonFiniteError, ShapeError
 
 
+def is_finite_float_array(value, ndim: int) -> bool:
+    """True for a float64 ndarray of rank ``ndim`` whose entries are all finite (cheap check).
+
+    A float array whose sum is finite has only finite entries (NaN and Inf propagate); a sum that
+    overflows to Inf gives False, and the caller's full check (:func:`as_finite`) decides.
+    """
+    if type(value) is not np.ndarray or value.dtype != np.float64 or value.ndim != ndim:
+        return False
+    total = value.sum()
+    return bool(total - total == 0.0)
+
+
 def as_finite(field: str, value, ndim: int | None = None, shape: tuple | None = None) -> np.ndarray:
     """Return ``value`` as a float array after checking its rank, shape and finiteness.
 
@@ -20,13 +32,10 @@ def as_finite(field: str, value, ndim: int | None = None, shape: tuple | None = 
         ShapeError: wrong rank or shape.
         NonFiniteError: a NaN or Inf entry, with its index.
     """
-    if type(value) is np.ndarray and value.dtype == np.float64 and ndim in (None, value.ndim):
-        # the per-tick path: a float array whose sum is finite has only finite entries (NaN and
-        # Inf propagate; an overflow to Inf falls through to the full check below)
-        if shape is None or _shape_ok(shape, value.shape):
-            total = value.sum()
-            if total - total == 0.0:
-                return value
+    if type(value) is np.ndarray and (shape is None or _shape_ok(shape, value.shape)):
+        # the per-tick path: no conversion, no isfinite pass (see is_finite_float_array)
+        if is_finite_float_array(value, value.ndim if ndim is None else ndim):
+            return value
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError) as exc:
