@@ -260,7 +260,9 @@ class Robot:
         return self.data.oMf[self._fid["tool"]].translation.copy()
 
     def _rpy(self) -> np.ndarray:
-        return _rpy_from_quat(*pin.Quaternion(self.data.oMf[self._fid["tool"]].rotation).coeffs())
+        # Python floats: arithmetic on numpy scalars costs several times more, same IEEE results
+        quat = pin.Quaternion(self.data.oMf[self._fid["tool"]].rotation).coeffs()
+        return _rpy_from_quat(*quat.tolist())
 
     def rpy(self, q) -> np.ndarray:
         """Roll-pitch-yaw of the tool, via its quaternion as in 000's pseudo-code."""

@@ -15,10 +15,13 @@ achieved primal (and, with duals, dual) accuracy against the backend's declared 
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
 import numpy as np
+
+from solvers.qp.kkt import equality_accuracy
 
 
 @dataclass
@@ -91,8 +94,12 @@ class Accuracy:
 
     @property
     def primal(self) -> float:
-        # np.max, not max(): max(0.0, nan) is 0.0, and a NaN residual must not vanish.
-        return float(np.max([self.eq, self.ineq]))
+        # not a bare max(): max(0.0, nan) is 0.0, and a NaN residual must not vanish (np.max
+        # of a list did this at ~2 us a call, on the cascade's per-tick path)
+        eq, ineq = self.eq, self.ineq
+        if math.isnan(eq) or math.isnan(ineq):
+            return math.nan
+        return float(max(eq, ineq))
 
 
 def _inf(v: np.ndarray) -> float:
@@ -102,8 +109,20 @@ def _inf(v: np.ndarray) -> float:
 
 
 def accuracy_of(problem: QPProblem, result: QPResult) -> Accuracy:
-    """Measure how well ``result`` meets the KKT conditions of ``problem``."""
-    x = result.x
+    """Measure how well ``result`` meets the KKT conditions of ``problem``.
+
+    Equality-only float64 problems are measured by the compiled :func:`kkt.kkt_equality` (the
+    same metric in one call); everything else by the numpy expressions below.
+    """
+    x = np.asarray(result.x)
+    fast = equality_accuracy(problem, x, result.y)
+    if fast is not None:
+        return Accuracy(eq=fast[1], ineq=0.0, dual=fast[2])
+    return _accuracy_numpy(problem, x, result)
+
+
+def _accuracy_numpy(problem: QPProblem, x: np.ndarray, result: QPResult) -> Accuracy:
+    """:func:`accuracy_of` with numpy, any problem."""
     eq = ineq = 0.0
     if problem.A.shape[0]:
         Ax = problem.A @ x
@@ -136,11 +155,16 @@ def check(problem: QPProblem, result: QPResult, tol: float) -> tuple[bool, str, 
     x = np.asarray(result.x)
     if x.shape != (problem.n,):
         return False, f"solution has shape {x.shape}, expected ({problem.n},)", None
-    if not np.all(np.isfinite(x)):
+    fast = equality_accuracy(problem, x, result.y)  # finiteness and residuals in one call
+    finite = fast[0] if fast is not None else bool(np.all(np.isfinite(x)))
+    if not finite:
         return False, f"non-finite solution (status {result.raw_status or result.status})", None
     if result.status == "infeasible":
         return False, f"reported infeasible ({result.raw_status})", None
-    acc = accuracy_of(problem, result)
+    if fast is not None:
+        acc = Accuracy(eq=fast[1], ineq=0.0, dual=fast[2])
+    else:
+        acc = _accuracy_numpy(problem, x, result)
     # "not <=" rather than ">": a NaN residual (NaN in the data or in the duals) must fail too.
     if not acc.primal <= tol:
         return False, f"primal residual {acc.primal:.2e} > tolerance {tol:.1e}", acc

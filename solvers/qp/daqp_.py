@@ -1,13 +1,18 @@
-"""DAQP (dual active-set) through ``daqp.solve``.
+"""DAQP (dual active-set) through ``daqp.Model``, set up once per shape and updated after.
 
 DAQP's form is ``min 1/2 x^T H x + f^T x  s.t.  blower <= A x <= bupper`` with a per-row ``sense``
 flag (5 = equality). Equalities and inequalities are stacked ``[A; G]``; the multipliers ``lam``
 come in our sign convention (``H x + f + A^T lam = 0``, positive on an active upper bound), so
 they split into our ``y`` and ``z``.
 
-The one-shot ``daqp.solve`` is used rather than ``daqp.Model``: its setup is a few microseconds on
-these sizes, and a dual active-set method gains little from a warm start when the matrices change
-every tick. The state is passed through untouched.
+The state maps each problem shape to a :class:`_Workspace`: a ``daqp.Model`` whose settings are
+set once, with its own constraint, bound and sense arrays. A later problem of that shape is sent
+through ``Model.update`` (the same factorisation as the one-shot ``daqp.solve``, whose keyword
+settings alone cost ~3 us a call). An equality-only problem's C-contiguous writable float64
+``A`` and ``b`` are handed over without a copy (daqp copies what it keeps into its workspace).
+``H`` and ``f`` are re-sent unless they are the very read-only arrays sent last time (the
+cascade's constant ``P = I``, ``q = 0``): read-only data cannot have changed in between, and
+re-sending ``H`` costs a refactorisation.
 """
 
 from __future__ import annotations
@@ -33,6 +38,71 @@ _STATUS = {
     -6: ("failed", "overdetermined initial working set (dependent or inconsistent equalities)"),
     -7: ("max_iter", "time limit"),
 }
+_RAW = {flag: f"{flag}: {text}" for flag, (_, text) in _STATUS.items()}
+_GIVEN = ("solved", "inaccurate", "max_iter")
+_MAX_SHAPES = 16  # workspaces kept per state; a cascade level sees a handful of ranks
+
+
+def _own(a: np.ndarray) -> bool:
+    """Whether daqp can take ``a`` as it is (its buffers must be writable C-contiguous floats)."""
+    return a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable
+
+
+class _Workspace:
+    """A ``daqp.Model`` for one shape ``(n, m_eq, m_in)``, with its own data arrays."""
+
+    __slots__ = ("model", "H", "f", "C", "upper", "lower", "sense", "P_sent", "q_sent", "m_eq")
+
+    def __init__(self, problem: QPProblem, settings: dict):
+        n, m_eq, m_in = problem.shape_key
+        self.m_eq = m_eq
+        self.H = np.array(problem.P, dtype=float, order="C")
+        self.f = np.array(problem.q, dtype=float)
+        self.C = np.empty((m_eq + m_in, n))
+        self.upper = np.empty(m_eq + m_in)
+        self.lower = np.full(m_eq + m_in, -np.inf)
+        self.sense = np.concatenate([np.full(m_eq, _EQUALITY), np.zeros(m_in)]).astype(np.intc)
+        self.P_sent, self.q_sent = problem.P, problem.q
+        C, upper, lower = self._rows(problem)
+        self.model = daqp.Model()
+        current = self.model.settings  # before setup: setup factorises H under these settings
+        current.update(settings)
+        self.model.settings = current
+        flag, _ = self.model.setup(self.H, self.f, C, upper, lower, self.sense)
+        if flag < 0:  # the model is not set up; the flag says why (e.g. -5: H not PD)
+            raise _SetupFailed(int(flag))
+
+    def _rows(self, problem: QPProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``[A; G]``, upper and lower bounds, without a copy where daqp can take the arrays."""
+        m_eq = self.m_eq
+        if problem.G.shape[0] == 0 and _own(problem.A) and _own(problem.b):
+            return problem.A, problem.b, problem.b
+        self.C[:m_eq] = problem.A
+        self.C[m_eq:] = problem.G
+        self.upper[:m_eq] = problem.b
+        self.upper[m_eq:] = problem.h
+        self.lower[:m_eq] = problem.b
+        return self.C, self.upper, self.lower
+
+    def update(self, problem: QPProblem) -> int:
+        P, q = problem.P, problem.q
+        H = f = None
+        if not (P is self.P_sent and not P.flags.writeable):
+            self.H[:] = P
+            H, self.P_sent = self.H, P
+        if not (q is self.q_sent and not q.flags.writeable):
+            self.f[:] = q
+            f, self.q_sent = self.f, q
+        if self.C.shape[0] == 0:  # no rows: daqp's update would index the empty buffers
+            return int(self.model.update(H=H, f=f)) if H is not None or f is not None else 0
+        C, upper, lower = self._rows(problem)
+        return int(self.model.update(H=H, f=f, A=C, bupper=upper, blower=lower))
+
+
+class _SetupFailed(Exception):
+    def __init__(self, flag: int):
+        super().__init__(flag)
+        self.flag = flag
 
 
 class Backend:
@@ -60,33 +130,44 @@ class Backend:
         self.accuracy = 1e-9
 
     def solve(self, problem: QPProblem, state: Any = None) -> tuple[QPResult, Any]:
-        """Solve ``problem``; ``state`` is returned unchanged (daqp.solve keeps none)."""
-        _, m_eq, m_in = problem.shape_key
-        C = np.ascontiguousarray(np.vstack([problem.A, problem.G]), dtype=float)
-        upper = np.concatenate([problem.b, problem.h]).astype(float)
-        lower = np.concatenate([problem.b, np.full(m_in, -np.inf)]).astype(float)
-        sense = np.concatenate([np.full(m_eq, _EQUALITY), np.zeros(m_in)]).astype(np.intc)
+        """Solve ``problem``; ``state`` maps shapes to their :class:`_Workspace`."""
+        key = problem.shape_key
+        spaces = state if state is not None else {}
+        ws = spaces.get(key)
         try:
-            x, _, flag, info = daqp.solve(
-                np.ascontiguousarray(problem.P, dtype=float),
-                np.asarray(problem.q, dtype=float),
-                C,
-                upper,
-                lower,
-                sense,
-                **self.tolerances,
-            )
+            if ws is None:
+                if len(spaces) >= _MAX_SHAPES:
+                    spaces.clear()
+                ws = _Workspace(problem, self.tolerances)
+                spaces[key] = ws
+            else:
+                flag = ws.update(problem)
+                if flag < 0:
+                    del spaces[key]  # a half-updated model is not reused
+                    return self._status_only(flag), spaces
+            x, _, flag, info = ws.model.solve()
+        except _SetupFailed as exc:
+            return self._status_only(exc.flag), spaces
         except Exception as exc:  # daqp raises ValueError/TypeError on bad buffers
-            return QPResult(x=None, status="failed", raw_status=str(exc)), state
-        status, text = _STATUS.get(int(flag), ("failed", "unknown exit flag"))
-        given = status in ("solved", "inaccurate", "max_iter")
-        lam = np.asarray(info["lam"], dtype=float)
+            spaces.pop(key, None)
+            return QPResult(x=None, status="failed", raw_status=str(exc)), spaces
+        flag = int(flag)
+        status = _STATUS.get(flag, ("failed",))[0]
+        lam = info["lam"]  # Model.solve returns copies: x and lam are ours
+        m_eq = key[1]
+        if status not in _GIVEN:
+            return QPResult(None, status, _RAW.get(flag, f"{flag}: unknown exit flag")), spaces
         result = QPResult(
-            x=np.array(x) if given else None,
+            x=x,
             status=status,
-            raw_status=f"{int(flag)}: {text}",
-            y=lam[:m_eq].copy() if given else None,
-            z=lam[m_eq:].copy() if given else None,
+            raw_status=_RAW[flag],
+            y=lam if key[2] == 0 else lam[:m_eq],
+            z=lam[m_eq:],
             iterations=int(info["iterations"]),
         )
-        return result, state
+        return result, spaces
+
+    @staticmethod
+    def _status_only(flag: int) -> QPResult:
+        status = _STATUS.get(flag, ("failed",))[0]
+        return QPResult(None, status, _RAW.get(flag, f"{flag}: unknown exit flag"))
