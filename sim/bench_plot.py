@@ -11,7 +11,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 
 
 def plot_bench(out: Path, data: dict) -> str:
-    solve = [c for c in data["cases"] if c["name"] in ("solve_000", "tick_000")]
+    solve = [c for c in data["cases"] if c["name"] == "solve_000" or c["name"].startswith("tick_")]
     peers = data["peers"]
     labels = [f"{c['name']}\n{c['resolver']}" for c in solve] + [p["name"] for p in peers]
     medians = [c["median_us"] for c in solve] + [p["median_us"] for p in peers]

@@ -16,9 +16,12 @@ from sim.bench import (
     scaled_hierarchies,
     timed,
 )
+from sim.bench_targets import evaluate
+from sim.bench_ticks import PAPER_CONFIGS, paper_tick
 from solvers import make_resolver
+from solvers.draws import relative_disagreement
 from stc.atomic import write_json_atomic
-from stc.measurement import Measurement
+from stc.config import ResolverConfig
 
 
 def _say(text: str) -> None:
@@ -27,44 +30,35 @@ def _say(text: str) -> None:
 
 
 def solve_cases(quick: bool, count: int, repeats: int) -> list[dict]:
-    """(a) the 000-shaped 7-DOF, 3-level solve, per resolver and backend."""
+    """(a) the 000-shaped 7-DOF, 3-level solve, per resolver and backend, with each answer's
+    largest relative disagreement with the compiled pinv on the same hierarchies."""
     hs = sawyer_hierarchies(count)
+    reference = [make_resolver("pinv").solve(h).x for h in hs]
     cases = []
     for method, backend, opts in resolver_specs(quick):
         r = make_resolver(method, backend=backend, **opts)
         stats = timed(lambda i, r=r: r.solve(hs[i]), count, repeats, warmup=20)
+        pairs = zip(hs, reference, strict=True)
+        rel = max(relative_disagreement(r.solve(h).x, x) for h, x in pairs)
         cases.append({"name": "solve_000", "resolver": label(method, backend, opts),
-                      "backend": backend or "none", "n": 7, "levels": 3, **stats})  # fmt: skip
-        _say(f"  solve_000 {cases[-1]['resolver']:28s} {stats['median_us']:9.1f} us")
+                      "backend": backend or "none", "n": 7, "levels": 3, **stats,
+                      "max_rel_vs_pinv": rel})  # fmt: skip
+        _say(f"  solve_000 {cases[-1]['resolver']:28s} {stats['median_us']:9.1f} us"
+             f"  (vs pinv {rel:.1e})")  # fmt: skip
     return cases
 
 
-def tick_cases(count: int, repeats: int) -> list[dict]:
-    """(b) one full 000 control tick: kinematics, rows, gains, solve, integration."""
-    from stc.controllers.surface_treatment import SurfaceTreatment, SurfaceTreatmentParams
-
-    robot = get_sawyer()
-    rng = np.random.default_rng(3)
-    ms = [
-        Measurement(
-            t=0.02 * i,
-            q=robot.q_home + rng.normal(0, 0.01, robot.n),
-            qd=rng.normal(0, 0.01, robot.n),
-            wrench=np.concatenate([rng.normal(0, 1, 3) + [0, 0, -15], rng.normal(0, 0.1, 3)]),
-        )
-        for i in range(count)
-    ]
+def tick_cases(quick: bool, repeats: int) -> list[dict]:
+    """(b) the full control tick of each paper controller, timed inside its closed loop."""
+    ticks = 100 if quick else 500
+    papers = ("000",) if quick else tuple(PAPER_CONFIGS)
     cases = []
-    for method, backend in (("pinv", None), ("cascade", "daqp")):
-        c = SurfaceTreatment(
-            robot, SurfaceTreatmentParams(), make_resolver(method, backend=backend), 0.02
-        )
-        c.reset(ms[0])
-        stats = timed(lambda i, c=c: c.step(ms[i]), count, repeats, warmup=20)
-        name = "pinv" if method == "pinv" else f"cascade:{backend}"
-        cases.append({"name": "tick_000", "resolver": name, "backend": backend or "none",
-                      "n": 7, "levels": 3, **stats})  # fmt: skip
-        _say(f"  tick_000  {name:28s} {stats['median_us']:9.1f} us")
+    for paper in papers:
+        for rcfg in (ResolverConfig(), ResolverConfig(method="cascade", backend="daqp")):
+            c = paper_tick(paper, rcfg, ticks, repeats)
+            cases.append(c)
+            _say(f"  tick_{paper}  {c['resolver']:28s} {c['median_us']:9.1f} us "
+                 f"(solve {c['solve_median_us']:.1f} us, x{c['tick_over_solve']:.1f})")  # fmt: skip
     return cases
 
 
@@ -169,7 +163,7 @@ def run_bench(out: Path, quick: bool) -> dict:
     t0 = time.time()
     count, repeats = (100, 3) if quick else (300, 5)
     _say("stc bench" + (" --quick" if quick else "") + ": timing ...")
-    cases = solve_cases(quick, count, repeats) + tick_cases(count, repeats)
+    cases = solve_cases(quick, count, repeats) + tick_cases(quick, repeats)
     scaling, fits = scaling_cases(quick, repeats)
     data = {
         "machine": machine(),
@@ -179,6 +173,7 @@ def run_bench(out: Path, quick: bool) -> dict:
         "peers": peer_cases(count, repeats),
         "closed_loop": closed_loop_speed(2.0 if quick else 10.0),
     }
+    data["targets"] = evaluate(data)
     data["wall_s"] = time.time() - t0
     write_json_atomic(out / "bench.json", data)
     from sim.bench_plot import plot_bench

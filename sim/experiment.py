@@ -80,22 +80,8 @@ def run_one(cfg: Config, rcfg: ResolverConfig, out: Path, record: bool, progress
     """
     stem = _label_file(rcfg.label)
     set_aside = [_set_aside(out / f"{stem}.{kind}.jsonl") for kind in ("runlog", "timing")]
-    scene = make_scene(cfg.scenario.name, cfg.scene)
-    plant_cfg = build_dataclass(PlantConfig, {"seed": cfg.scenario.seed, **cfg.plant}, "plant")
-    if "tool" not in cfg.plant and hasattr(scene, "tool"):  # the scene's tool, unless overridden
-        plant_cfg.tool = scene.tool
-    plant = Plant(scene, plant_cfg)
-    inner = make_resolver(rcfg.method, **rcfg.resolver_options())
-    resolver = RecordingResolver(inner, keep=record)
-    cls, params_cls = controller_classes(cfg.scenario.controller)
-    params = build_dataclass(params_cls, cfg.controller, "controller")
-    controller = cls(plant.robot, params, resolver, plant_cfg.Ts)
-    q0 = getattr(controller, "initial_q", None)  # a controller may start at its paper's q(0)
-    if q0 is not None:
-        plant.reset(q0)
-    safety = SafetyMonitor(
-        plant.robot, build_dataclass(SafetyConfig, cfg.safety, "safety"), plant_cfg.Ts
-    )
+    plant, controller, resolver, safety = build_closed_loop(cfg, rcfg, record)
+    plant_cfg = plant.config
     log_path, timing_path = out / f"{stem}.runlog.jsonl", out / f"{stem}.timing.jsonl"
     header = {"scenario": cfg.scenario.name, "resolver": rcfg.label, "Ts": plant_cfg.Ts}
     aborted = ""
@@ -126,6 +112,31 @@ def run_one(cfg: Config, rcfg: ResolverConfig, out: Path, record: bool, progress
     metrics["config_hash"] = config_hash(cfg)
     write_json_atomic(out / f"{stem}.metrics.json", metrics)  # this run is done: reusable
     return metrics, (resolver.ticks if record else None)
+
+
+def build_closed_loop(cfg: Config, rcfg: ResolverConfig, record: bool = False):
+    """``(plant, controller, resolver, safety)`` of one run, as ``stc run`` builds them.
+
+    The resolver is wrapped in a :class:`RecordingResolver` (keeping every tick when
+    ``record``, for the replay through the other backends).
+    """
+    scene = make_scene(cfg.scenario.name, cfg.scene)
+    plant_cfg = build_dataclass(PlantConfig, {"seed": cfg.scenario.seed, **cfg.plant}, "plant")
+    if "tool" not in cfg.plant and hasattr(scene, "tool"):  # the scene's tool, unless overridden
+        plant_cfg.tool = scene.tool
+    plant = Plant(scene, plant_cfg)
+    inner = make_resolver(rcfg.method, **rcfg.resolver_options())
+    resolver = RecordingResolver(inner, keep=record)
+    cls, params_cls = controller_classes(cfg.scenario.controller)
+    params = build_dataclass(params_cls, cfg.controller, "controller")
+    controller = cls(plant.robot, params, resolver, plant_cfg.Ts)
+    q0 = getattr(controller, "initial_q", None)  # a controller may start at its paper's q(0)
+    if q0 is not None:
+        plant.reset(q0)
+    safety = SafetyMonitor(
+        plant.robot, build_dataclass(SafetyConfig, cfg.safety, "safety"), plant_cfg.Ts
+    )
+    return plant, controller, resolver, safety
 
 
 def generic_metrics(records: list[dict], timing: list[dict]) -> dict:

@@ -111,6 +111,9 @@ def cmd_bench(args) -> int:
         )
     for p in data["peers"]:
         print(f"{'peer':10s} {p['name']:36s} {p['median_us']:10.1f} {p['p99_us']:9.1f}")
+    from sim.bench_targets import table
+
+    print(table(data["targets"]))
     print(f"wrote {out / 'bench.json'} and {out / data['plot']} in {data['wall_s']:.0f} s")
     return 0
 
