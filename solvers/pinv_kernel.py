@@ -14,11 +14,15 @@ import numpy as np
 from numba import njit
 
 #: a pair of rows counts as orthogonal below this cosine (1e-15: rounding level)
+# Reassociation and FMA contraction let LLVM vectorise the dot products (measured: 1.6x at
+# n = 60, ~5 % on the 000 shape; answers within 1.3e-13 of the strict-IEEE build). No
+# finite-math flags: a NaN must still come out as NaN.
+FASTMATH = {"reassoc", "contract"}
 ORTHO_TOL = 1e-15
 MAX_SWEEPS = 60
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def _jacobi_rows(M, R, W, d):  # pragma: no cover - compiled
     """Rotate the rows of ``M`` into ``W = R M`` with mutually orthogonal rows.
 
@@ -78,7 +82,7 @@ def workspace_size(n: int, m_max: int) -> int:
     return n * n + 2 * m_max * n + m_max * m_max + 3 * m_max + 2 * n
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def pinv_recursion(A, b, offsets, rtol, noise_floor, damping):  # pragma: no cover - compiled
     """000 eq. (6)-(7) on the stacked rows ``A`` (levels between ``offsets``), allocating.
 
@@ -97,7 +101,7 @@ def pinv_recursion(A, b, offsets, rtol, noise_floor, damping):  # pragma: no cov
     return x, ranks, res, converged
 
 
-@njit(cache=True)
+@njit(cache=True, fastmath=FASTMATH)
 def pinv_recursion_into(
     A, b, offsets, rtol, noise_floor, damping, work, x, ranks, res
 ):  # pragma: no cover - compiled
