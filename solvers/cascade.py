@@ -17,6 +17,14 @@ with every level's compressed rows stacked and frozen at their optimal values (*
 are strictly convex with full-row-rank constraints, and their answers are the lexicographic
 minimum-norm least-squares solution with the same truncation: the pinv answer (000 eq. (6)-(7)).
 
+The reduced form runs on :mod:`solvers.cascade_projector`: ``Z`` is the projector ``N_{i-1}``
+of 000 eq. (7) instead of an orthonormal basis (variables ``dx`` in ``R^n``,
+``x_i = x_{i-1} + N_{i-1} dx``), the rank decision and the QP data come from one compiled call per
+level on the same matrices as the compiled pinv (:mod:`solvers.cascade_kernel`), and every buffer
+is allocated once per hierarchy shape. The basis form below (numpy's SVD, ``Z Z^T = N``) remains
+for the frozen and QP-native variants, and as the fallback when the Jacobi rotations do not
+converge (as the pinv resolver falls back to LAPACK).
+
 The *QP-native* variant keeps active switching rows as inequalities ``A x <= b`` (hard, at their
 level and every level below) instead of equalities; it is a different controller, compared but
 never claimed equal. Its level objective is the level's truncated least squares plus a weight
@@ -29,6 +37,7 @@ import time
 
 import numpy as np
 
+from solvers.cascade_projector import ProjectorCascade
 from solvers.linalg import truncated_svd
 from solvers.qp import make_backend
 from solvers.qp.base import QPProblem, check
@@ -68,8 +77,17 @@ class CascadeResolver:
         self.accuracy = float(accuracy if accuracy is not None else self.backend.accuracy)
         self.name = f"cascade:{self.backend.name}" + (":native" if qp_native else "")
         self._states: dict[int, object] = {}  # one backend state per level: warm starts
+        self._projector = ProjectorCascade(self) if form == "reduced" and not qp_native else None
 
     def solve(self, hierarchy: Hierarchy) -> Solution:
+        if self._projector is not None:
+            solution = self._projector.solve(hierarchy)
+            if solution is not None:
+                return solution
+        return self._solve_general(hierarchy)
+
+    def _solve_general(self, hierarchy: Hierarchy) -> Solution:
+        """Every form and variant, on a null-space basis from numpy's SVD."""
         t0 = time.perf_counter()
         n = hierarchy.n
         x = np.zeros(n)

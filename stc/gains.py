@@ -86,7 +86,7 @@ class SwitchingGain:
         )
         # sign(phi) of the last relax + 1 samples, a ring buffer (order is irrelevant to the
         # both-signs test; the last two are found from the count)
-        self.signs = np.zeros((self.p.relax + 1, self.rows))
+        self.signs = [[0] * self.rows for _ in range(self.p.relax + 1)]
         self.samples = 0
         self.gain = self._gain(np.zeros(self.rows), first=True)
 
@@ -137,20 +137,25 @@ class SwitchingGain:
         p = self.p
         if first:
             return self.adapted * (p.u_plus if p.per_row else self.W)
+        # plain Python on the few rows: numpy's per-call cost on (relax+1, rows) arrays was
+        # most of a control tick's gain update
         size = len(self.signs)
-        now = np.sign(phi)
+        now = [(v > 0.0) - (v < 0.0) for v in phi.tolist()]  # sign(phi)
         self.signs[self.samples % size] = now
         self.samples += 1
         if self.samples >= 2:
             window = self.signs if self.samples >= size else self.signs[: self.samples]
-            crossed = (window.max(axis=0) > 0) & (window.min(axis=0) < 0)  # both signs seen
-            # sign(phi(k)) sign(phi(k-1)) of eq. (17): -1 crossed, +1 not crossed, 0 when phi(k)
-            # or phi(k-1) is exactly 0 (on the surface: eq. (17) leaves u+ unchanged)
-            on_surface = now * self.signs[(self.samples - 2) % size] == 0
-            step = np.where(crossed, -1.0, np.where(on_surface, 0.0, 1.0))
+            prev = self.signs[(self.samples - 2) % size]
+            crossed, step = [], []
+            for r, (s_now, s_prev) in enumerate(zip(now, prev, strict=True)):
+                seen = [w[r] for w in window]
+                crossed.append(max(seen) > 0 and min(seen) < 0)  # both signs seen
+                # sign(phi(k)) sign(phi(k-1)) of eq. (17): -1 crossed, +1 not crossed, 0 when
+                # phi(k) or phi(k-1) is exactly 0 (on the surface: eq. (17) leaves u+ unchanged)
+                step.append(-1.0 if crossed[-1] else (0.0 if s_now * s_prev == 0 else 1.0))
             if not p.per_row:  # one u+: down if every row crossed, up if any row needs more
-                step = np.array([-1.0 if crossed.all() else float(step.max())])
-            self.adapted = np.abs(self.adapted + self.Ts * p.mu * step)
+                step = [-1.0 if all(crossed) else max(step)]
+            self.adapted = np.abs(self.adapted + self.Ts * p.mu * np.array(step))
         return self.adapted * (p.u_plus if p.per_row else self.W)
 
 

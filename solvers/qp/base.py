@@ -150,9 +150,11 @@ def check(problem: QPProblem, result: QPResult, tol: float) -> tuple[bool, str, 
     rejected; an "inaccurate"/"max_iter" status whose answer still meets ``tol`` is accepted
     (the residuals, not the label, decide).
     """
-    if result.x is None:
+    x = result.x
+    if x is None:
         return False, f"no solution (status {result.raw_status or result.status})", None
-    x = np.asarray(result.x)
+    if type(x) is not np.ndarray:
+        x = np.asarray(x)
     if x.shape != (problem.n,):
         return False, f"solution has shape {x.shape}, expected ({problem.n},)", None
     fast = equality_accuracy(problem, x, result.y)  # finiteness and residuals in one call

@@ -43,9 +43,13 @@ _GIVEN = ("solved", "inaccurate", "max_iter")
 _MAX_SHAPES = 16  # workspaces kept per state; a cascade level sees a handful of ranks
 
 
+_F64 = np.dtype(np.float64)
+
+
 def _own(a: np.ndarray) -> bool:
     """Whether daqp can take ``a`` as it is (its buffers must be writable C-contiguous floats)."""
-    return a.dtype == np.float64 and a.flags.c_contiguous and a.flags.writeable
+    flags = a.flags
+    return a.dtype is _F64 and flags.c_contiguous and flags.writeable
 
 
 class _Workspace:
@@ -85,18 +89,19 @@ class _Workspace:
         return self.C, self.upper, self.lower
 
     def update(self, problem: QPProblem) -> int:
+        """Send ``problem``'s data; daqp's flag (negative: the update failed)."""
         P, q = problem.P, problem.q
         H = f = None
-        if not (P is self.P_sent and not P.flags.writeable):
+        if P is not self.P_sent or P.flags.writeable:
             self.H[:] = P
             H, self.P_sent = self.H, P
-        if not (q is self.q_sent and not q.flags.writeable):
+        if q is not self.q_sent or q.flags.writeable:
             self.f[:] = q
             f, self.q_sent = self.f, q
         if self.C.shape[0] == 0:  # no rows: daqp's update would index the empty buffers
             return int(self.model.update(H=H, f=f)) if H is not None or f is not None else 0
         C, upper, lower = self._rows(problem)
-        return int(self.model.update(H=H, f=f, A=C, bupper=upper, blower=lower))
+        return int(self.model.update(H, f, C, upper, lower))
 
 
 class _SetupFailed(Exception):
@@ -144,30 +149,33 @@ class Backend:
                 flag = ws.update(problem)
                 if flag < 0:
                     del spaces[key]  # a half-updated model is not reused
-                    return self._status_only(flag), spaces
+                    return _status_only(flag), spaces
             x, _, flag, info = ws.model.solve()
         except _SetupFailed as exc:
-            return self._status_only(exc.flag), spaces
+            return _status_only(exc.flag), spaces
         except Exception as exc:  # daqp raises ValueError/TypeError on bad buffers
             spaces.pop(key, None)
             return QPResult(x=None, status="failed", raw_status=str(exc)), spaces
-        flag = int(flag)
-        status = _STATUS.get(flag, ("failed",))[0]
+        status = _STATUS.get(flag, _UNKNOWN)[0]
+        if status not in _GIVEN:
+            return _status_only(flag), spaces
         lam = info["lam"]  # Model.solve returns copies: x and lam are ours
         m_eq = key[1]
-        if status not in _GIVEN:
-            return QPResult(None, status, _RAW.get(flag, f"{flag}: unknown exit flag")), spaces
         result = QPResult(
-            x=x,
-            status=status,
-            raw_status=_RAW[flag],
-            y=lam if key[2] == 0 else lam[:m_eq],
-            z=lam[m_eq:],
-            iterations=int(info["iterations"]),
+            x,
+            status,
+            _RAW[flag],
+            lam if key[2] == 0 else lam[:m_eq],
+            lam[m_eq:],
+            info["iterations"],
         )
         return result, spaces
 
-    @staticmethod
-    def _status_only(flag: int) -> QPResult:
-        status = _STATUS.get(flag, ("failed",))[0]
-        return QPResult(None, status, _RAW.get(flag, f"{flag}: unknown exit flag"))
+
+_UNKNOWN = ("failed", "unknown exit flag")
+
+
+def _status_only(flag: int) -> QPResult:
+    """The result of a call that gave no answer: the flag says why."""
+    status = _STATUS.get(flag, _UNKNOWN)[0]
+    return QPResult(None, status, _RAW.get(flag, f"{flag}: unknown exit flag"))

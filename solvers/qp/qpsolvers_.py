@@ -52,6 +52,12 @@ _PRINTS_WITHOUT_EQUALITIES = {"osqp"}  # see solvers.qp._stdout
 _LSQR_WHEN_UNCONSTRAINED = {"clarabel"}  # qpsolvers bypasses these solvers without constraints
 
 
+def _writable(a):
+    """``a``, or a copy of it when read-only: some solvers (daqp, quadprog) take their data as
+    Cython memoryviews, which refuse read-only buffers (the cascade sends its constants so)."""
+    return np.array(a) if isinstance(a, np.ndarray) and not a.flags.writeable else a
+
+
 class Backend:
     """One qpsolvers solver.
 
@@ -76,12 +82,12 @@ class Backend:
             # of the solver; the vacuous row 0 x <= 1 keeps the solver in charge.
             G, h = np.zeros((1, n)), np.ones(1)
         qp = qpsolvers.Problem(
-            P=problem.P,
-            q=problem.q,
-            G=G,
-            h=h,
-            A=problem.A if m_eq else None,
-            b=problem.b if m_eq else None,
+            P=_writable(problem.P),
+            q=_writable(problem.q),
+            G=_writable(G),
+            h=_writable(h),
+            A=_writable(problem.A) if m_eq else None,
+            b=_writable(problem.b) if m_eq else None,
         )
         quiet = (
             c_stdout_silenced()
