@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from stc.analytic import tool_state_into
 from stc.errors import RobotModelError
 from stc.rpy import _rpy_from_quat, quat_to_rpy, rpy_rate_matrix, rpy_to_matrix  # noqa: F401
 from stc.validate import as_finite
@@ -290,14 +291,7 @@ class Robot:
         ``T = diag(I, M^-1) diag(R, R)`` with ``J_n`` the tool-frame Jacobian; ``M`` is
         singular at pitch = +-pi/2 (gimbal lock), where the angular rows become non-finite.
         """
-        self._forward(q)
-        fid = self._fid["tool"]
-        Jn = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL)
-        R = self.data.oMf[fid].rotation
-        J = np.empty_like(Jn)
-        J[:3] = R @ Jn[:3]
-        J[3:] = rpy_rate_matrix(self._rpy(), inverse=True) @ (R @ Jn[3:])
-        return J
+        return self.tool_state(q)[1]
 
     def tool_state(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(J_n, J, p)`` from one kinematics pass: the tool-frame Jacobian (:meth:`jacobian`
@@ -307,12 +301,10 @@ class Robot:
         fid = self._fid["tool"]
         Jn = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL)
         oMf = self.data.oMf[fid]
-        R = oMf.rotation
-        rpy = self._rpy()
-        J = np.empty_like(Jn)
-        J[:3] = R @ Jn[:3]
-        J[3:] = rpy_rate_matrix(rpy, inverse=True) @ (R @ Jn[3:])
-        return Jn, J, np.concatenate([oMf.translation, rpy])
+        J, pose = np.empty((6, self.n)), np.empty(6)
+        quat = pin.Quaternion(oMf.rotation).coeffs()
+        tool_state_into(oMf.rotation, oMf.translation, quat, Jn, J, pose)  # stc.analytic
+        return Jn, J, pose
 
     def joint_origins(self, q) -> np.ndarray:
         """Origins of DH frames 0..n (base, each joint axis, flange), ``(n + 1, 3)``."""

@@ -6,19 +6,15 @@ import math
 
 import numpy as np
 
+from stc.analytic import rate_inverse_into, rpy_from_quat_into
 from stc.errors import RobotModelError
 from stc.validate import as_finite
 
 
 def _rpy_from_quat(x: float, y: float, z: float, w: float) -> np.ndarray:
-    m11, m12, m13 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
-    m21, m22, m23 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
-    m33 = 1 - 2 * (x * x + y * y)
-    if abs(m33) < 1e-6 and abs(m23) < 1e-6:  # pitch = +-pi/2: roll and yaw are not separable
-        return np.array([0.0, math.atan2(m13, m33), math.atan2(m21, m22)])
-    roll = math.atan2(-m23, m33)
-    pitch = math.atan2(m13, math.cos(roll) * m33 - math.sin(roll) * m23)
-    return np.array([roll, pitch, math.atan2(-m12, m11)])
+    out = np.empty(3)
+    rpy_from_quat_into(x, y, z, w, out)  # one compiled definition (stc.analytic)
+    return out
 
 
 def quat_to_rpy(quat) -> np.ndarray:
@@ -53,10 +49,9 @@ def rpy_rate_matrix(rpy, inverse: bool = False) -> np.ndarray:
     at pitch = +-pi/2, the gimbal lock of roll-pitch-yaw.
     """
     r, p = float(rpy[0]), float(rpy[1])
+    if inverse:
+        out = np.empty((3, 3))
+        rate_inverse_into(r, p, out)  # one compiled definition (stc.analytic)
+        return out
     cr, sr, cp, sp = math.cos(r), math.sin(r), math.cos(p), math.sin(p)
-    if not inverse:
-        return np.array([[1.0, 0.0, sp], [0.0, cr, -sr * cp], [0.0, sr, cr * cp]])
-    icp = 1.0 / cp if cp != 0.0 else math.inf
-    return np.array(
-        [[1.0, sr * sp * icp, -cr * sp * icp], [0.0, cr, sr], [0.0, -sr * icp, cr * icp]]
-    )
+    return np.array([[1.0, 0.0, sp], [0.0, cr, -sr * cp], [0.0, sr, cr * cp]])
