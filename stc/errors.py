@@ -55,3 +55,8 @@ class SolverFailure(StcError, RuntimeError):
 class RunAborted(StcError, RuntimeError):
     """A run was stopped on purpose and safely: repeated solver failures, or a controller's
     abort (000 section 4.4: Level 1 losing row rank at a singular configuration)."""
+
+
+class CompileError(StcError, RuntimeError):
+    """The C compiler is missing or rejected generated source (stc.codegen); carries its
+    message."""
