@@ -62,6 +62,27 @@ def tick_cases(quick: bool, repeats: int) -> list[dict]:
     return cases
 
 
+def compiled_tick_cases(count: int, repeats: int) -> list[dict]:
+    """The compiled 000 tick (stc.codegen): C-side and called from Python, on the same
+    measurements as the Python tick beside it. Without a C compiler: recorded, not measured."""
+    from sim.codegen_bench import bench_compiled_tick
+    from stc.errors import CompileError
+
+    try:
+        data = bench_compiled_tick(count, repeats)
+    except CompileError as exc:
+        _say(f"  tick_000  compiled: not measured ({exc})")
+        return []
+    cases = []
+    for key, name in (("c_side", "compiled:c"), ("python_call", "compiled:python-call"),
+                      ("python_tick", "pinv:same-measurements")):  # fmt: skip
+        cases.append({"name": "tick_000", "resolver": name, "backend": "none", "n": data["n"],
+                      "levels": 3, "fallback_fraction": data["fallback_fraction"],
+                      **data[key]})  # fmt: skip
+        _say(f"  tick_000  {name:28s} {data[key]['median_us']:9.2f} us")
+    return cases
+
+
 def get_sawyer():
     from stc.robots import get_robot
 
@@ -164,6 +185,7 @@ def run_bench(out: Path, quick: bool) -> dict:
     count, repeats = (100, 3) if quick else (300, 5)
     _say("stc bench" + (" --quick" if quick else "") + ": timing ...")
     cases = solve_cases(quick, count, repeats) + tick_cases(quick, repeats)
+    cases += compiled_tick_cases(count, repeats)
     scaling, fits = scaling_cases(quick, repeats)
     data = {
         "machine": machine(),
