@@ -31,7 +31,7 @@ from stc import __version__
 from stc.atomic import write_json_atomic
 from stc.config import Config, ResolverConfig, build_dataclass, resolver_from_spec
 from stc.controllers import controller_classes
-from stc.errors import RunAborted
+from stc.errors import ConfigError, RunAborted
 from stc.safety import SafetyConfig, SafetyMonitor
 
 #: controller name -> "module:function(out, labels, params) -> [file names]" of its figures
@@ -130,6 +130,8 @@ def build_closed_loop(cfg: Config, rcfg: ResolverConfig, record: bool = False):
     cls, params_cls = controller_classes(cfg.scenario.controller)
     params = build_dataclass(params_cls, cfg.controller, "controller")
     controller = cls(plant.robot, params, resolver, plant_cfg.Ts)
+    if rcfg.compiled_tick:
+        controller = _compiled(controller, cfg.scenario.controller)
     q0 = getattr(controller, "initial_q", None)  # a controller may start at its paper's q(0)
     if q0 is not None:
         plant.reset(q0)
@@ -137,6 +139,18 @@ def build_closed_loop(cfg: Config, rcfg: ResolverConfig, record: bool = False):
         plant.robot, build_dataclass(SafetyConfig, cfg.safety, "safety"), plant_cfg.Ts
     )
     return plant, controller, resolver, safety
+
+
+def _compiled(controller, name: str):
+    """The C export of the controller's tick (stc.codegen): only 000 has one."""
+    if name != "surface_treatment":
+        raise ConfigError(
+            "resolver.compiled_tick",
+            f"only the surface_treatment controller (000) has a C export, got {name!r}",
+        )
+    from stc.codegen.compiled_tick import CompiledTick000
+
+    return CompiledTick000(controller)
 
 
 def generic_metrics(records: list[dict], timing: list[dict]) -> dict:

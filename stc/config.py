@@ -31,6 +31,9 @@ class ResolverConfig:
     form: str = "reduced"  # cascade: "reduced" (null-space coordinates) or "frozen"
     qp_native: bool = False  # cascade: switching rows as inequalities (a different controller)
     accuracy: float = 0.0  # cascade: acceptance tolerance of each QP; 0 = the backend's own
+    # pinv, 000 only: run the whole tick as compiled C (stc.codegen, docs/codegen.md), the
+    # Python tick answering where the C cannot certify the pinv's ranks
+    compiled_tick: bool = False
 
     def validate(self) -> None:
         if self.method not in ("pinv", "cascade"):
@@ -44,12 +47,18 @@ class ResolverConfig:
         _check_range("resolver.accuracy", self.accuracy, 0.0, 1.0)
         if self.form not in ("reduced", "frozen"):
             raise ConfigError("resolver.form", f"must be 'reduced' or 'frozen', got {self.form!r}")
+        if self.compiled_tick and (self.method != "pinv" or self.damping):
+            raise ConfigError(
+                "resolver.compiled_tick",
+                "the compiled tick reproduces the undamped pinv: needs method = 'pinv' and "
+                f"damping = 0, got method {self.method!r}, damping {self.damping!r}",
+            )
 
     @property
     def label(self) -> str:
         """``"pinv"`` or ``"cascade:<backend>"`` (``":native"`` for the QP-native variant)."""
         if self.method == "pinv":
-            return "pinv"
+            return "pinv:compiled" if self.compiled_tick else "pinv"
         return f"cascade:{self.backend}" + (":native" if self.qp_native else "")
 
     def resolver_options(self) -> dict:
@@ -96,8 +105,9 @@ class CompareConfig:
     """``[compare]``: the cross-checks of a run.
 
     ``closed_loop`` lists further resolvers to run the whole scenario with (``"pinv"``,
-    ``"cascade:<backend>"``, ``"cascade:<backend>:native"``); ``replay`` lists the cascade
-    backends that re-solve every recorded tick of the main run (``"all"``: every available one).
+    ``"pinv:compiled"`` (the C tick of 000), ``"cascade:<backend>"``,
+    ``"cascade:<backend>:native"``); ``replay`` lists the cascade backends that re-solve every
+    recorded tick of the main run (``"all"``: every available one).
     """
 
     closed_loop: list[str] = field(default_factory=list)
@@ -105,10 +115,10 @@ class CompareConfig:
 
     def validate(self) -> None:
         for i, spec in enumerate(self.closed_loop):
-            if not (spec == "pinv" or spec.startswith("cascade:")):
+            if not (spec in ("pinv", "pinv:compiled") or spec.startswith("cascade:")):
                 raise ConfigError(
                     f"compare.closed_loop[{i}]",
-                    f"must be 'pinv' or 'cascade:<backend>', got {spec!r}",
+                    f"must be 'pinv', 'pinv:compiled' or 'cascade:<backend>', got {spec!r}",
                 )
 
 
@@ -140,8 +150,8 @@ class Config:
 
 def resolver_from_spec(spec: str, rtol: float) -> ResolverConfig:
     """``"pinv"`` / ``"cascade:<backend>[:native]"`` -> a validated ResolverConfig."""
-    if spec == "pinv":
-        cfg = ResolverConfig(method="pinv", rtol=rtol)
+    if spec in ("pinv", "pinv:compiled"):
+        cfg = ResolverConfig(method="pinv", rtol=rtol, compiled_tick=spec == "pinv:compiled")
     else:
         backend = spec.removeprefix("cascade:")
         native = backend.endswith(":native")

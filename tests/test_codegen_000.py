@@ -227,3 +227,45 @@ def test_bench_reports_the_three_timings(cache):
     for key in ("c_side", "python_call", "python_tick"):
         assert np.isfinite(out[key]["median_us"]) and out[key]["p99_us"] > 0
     assert out["fallback_fraction"] == 0.0
+
+
+class _KeepCommands:
+    """A run log that keeps only the commands, in order."""
+
+    def __init__(self):
+        self.commands = []
+
+    def write(self, record):
+        self.commands.append(record["cmd"])
+
+
+def test_stc_run_option_compiled_tick_follows_the_pinv_closed_loop():
+    """`[resolver] compiled_tick = true`: the C tick in the real loop gives the pinv run."""
+    from sim.experiment import build_closed_loop
+    from sim.loop import run_loop
+    from stc.codegen.compiled_tick import CompiledTick000
+    from stc.config import ResolverConfig, load_config
+
+    cfg = load_config("examples/configs/polishing_sawyer.toml")
+    cmds = {}
+    for compiled in (False, True):
+        rcfg = ResolverConfig(compiled_tick=compiled)
+        plant, controller, _, safety = build_closed_loop(cfg, rcfg)
+        assert isinstance(controller, CompiledTick000) == compiled
+        keep = _KeepCommands()
+        run_loop(plant, controller, 1.0, keep, safety=safety)
+        cmds[compiled] = np.array(keep.commands)
+    scale = np.abs(cmds[False]).max()
+    assert np.abs(cmds[True] - cmds[False]).max() <= 1e-9 * max(scale, 1.0)
+
+
+def test_compiled_tick_option_is_checked():
+    from sim.experiment import build_closed_loop
+    from stc.config import ResolverConfig, load_config
+
+    with pytest.raises(ConfigError, match="resolver.compiled_tick"):
+        ResolverConfig(method="cascade", backend="daqp", compiled_tick=True).validate()
+    with pytest.raises(ConfigError, match="resolver.compiled_tick"):
+        build_closed_loop(
+            load_config("examples/configs/spray_puma560.toml"), ResolverConfig(compiled_tick=True)
+        )

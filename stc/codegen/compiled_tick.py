@@ -32,6 +32,7 @@ from stc.measurement import Command, Measurement
 
 def _pinv_rtol(resolver) -> float:
     """The rtol of the wrapped controller's resolver, which must be the undamped pinv."""
+    resolver = getattr(resolver, "inner", resolver)  # a RecordingResolver of `stc run`
     if getattr(resolver, "name", None) != "pinv":
         raise ConfigError(
             "resolver.method",
