@@ -11,13 +11,12 @@ that a damped lower level can never disturb a higher one.
 
 from __future__ import annotations
 
-import math
 import time
 
 import numpy as np
 
 from solvers.linalg import NOISE_FLOOR, truncated_svd
-from solvers.pinv_kernel import pinv_recursion_into, workspace_size
+from solvers.pinv_kernel import NOT_CONVERGED, OK, pinv_recursion_into, workspace_size
 from stc.errors import ConfigError
 from stc.hierarchy import Hierarchy, Solution, Status
 
@@ -69,13 +68,16 @@ class PinvResolver:
             x = x + svd.Vt.T @ (inv_s * (svd.U.T @ (b - A @ x)))  # 000 eq. (6)
             # 000 eq. (7): (A N)^+ (A N) = V_r V_r^T, undamped whatever the step's damping
             N = N - (N @ svd.Vt.T) @ svd.Vt
+        ok = bool(np.all(np.isfinite(x)))
         return Solution(
-            x=x,
-            status=Status.SOLVED,
-            level_residuals=hierarchy.residuals(x),
+            x=x if ok else np.full(n, np.nan),
+            status=Status.SOLVED if ok else Status.FAILED,
+            level_residuals=hierarchy.residuals(x) if ok else np.full(len(hierarchy), np.nan),
             level_ranks=tuple(ranks),
-            active_rows=tuple(lv.active_switching_rows() for lv in hierarchy.levels),
+            active_rows=hierarchy.active_switching_rows(),
             solve_time_s=time.perf_counter() - t0,
+            failed_level=None if ok else 0,
+            message="" if ok else "pinv: the answer is not finite",
         )
 
     def _solve_compiled(self, hierarchy: Hierarchy) -> Solution:
@@ -84,12 +86,12 @@ class PinvResolver:
         n, L = A.shape[1], len(offsets) - 1
         work = self._buffers(n, L, A.shape[0])
         x, ranks, res = self._x, self._ranks, self._res
-        converged = pinv_recursion_into(
+        code = pinv_recursion_into(
             A, b, offsets, self.rtol, NOISE_FLOOR, self.damping, work, x, ranks, res
         )
-        if not converged:  # never seen on the test draws; the LAPACK path is the safe answer
+        if code == NOT_CONVERGED:  # never seen on the test draws; LAPACK is the safe answer
             return self._solve_lapack(hierarchy)
-        ok = math.isfinite(x.sum())  # a sum is finite only if every entry is
+        ok = code == OK
         return Solution(
             x=x.copy() if ok else np.full(n, np.nan),
             status=Status.SOLVED if ok else Status.FAILED,

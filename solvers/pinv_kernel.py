@@ -77,6 +77,10 @@ def _jacobi_rows(M, R, W, d):  # pragma: no cover - compiled
     return False
 
 
+#: :func:`pinv_recursion_into` outcomes
+OK, NOT_CONVERGED, NOT_FINITE = 0, 1, 2
+
+
 def workspace_size(n: int, m_max: int) -> int:
     """Length of the flat float work array :func:`pinv_recursion_into` needs."""
     return n * n + 2 * m_max * n + m_max * m_max + 3 * m_max + 2 * n
@@ -97,15 +101,16 @@ def pinv_recursion(A, b, offsets, rtol, noise_floor, damping):  # pragma: no cov
     x = np.empty(n)
     ranks = np.empty(L, np.int64)
     res = np.empty(L)
-    converged = pinv_recursion_into(A, b, offsets, rtol, noise_floor, damping, work, x, ranks, res)
-    return x, ranks, res, converged
+    code = pinv_recursion_into(A, b, offsets, rtol, noise_floor, damping, work, x, ranks, res)
+    return x, ranks, res, code != NOT_CONVERGED
 
 
 @njit(cache=True, fastmath=FASTMATH)
 def pinv_recursion_into(
     A, b, offsets, rtol, noise_floor, damping, work, x, ranks, res
 ):  # pragma: no cover - compiled
-    """000 eq. (6)-(7) into caller-owned ``x``, ``ranks``, ``res``; returns ``converged``.
+    """000 eq. (6)-(7) into caller-owned ``x``, ``ranks``, ``res``; returns :data:`OK`,
+    :data:`NOT_CONVERGED` (a Jacobi sweep limit) or :data:`NOT_FINITE` (a NaN/Inf in ``x``).
 
     Plain loops on one flat work array (:func:`workspace_size`) owned by the caller: at these
     sizes a BLAS call, an allocation or boxing a returned array costs more than the arithmetic.
@@ -205,4 +210,9 @@ def pinv_recursion_into(
                 d += A[a, q] * x[q]
             acc += d * d
         res[i] = np.sqrt(acc)
-    return converged
+    if not converged:
+        return NOT_CONVERGED
+    for q in range(n):
+        if not np.isfinite(x[q]):
+            return NOT_FINITE
+    return OK

@@ -9,7 +9,7 @@ from solvers import make_resolver
 from solvers.draws import PROFILES, draw_hierarchy
 from solvers.pinv import PinvResolver
 from stc.errors import ConfigError
-from stc.hierarchy import Hierarchy, Level, Task
+from stc.hierarchy import Hierarchy, Level, Status, Task
 
 
 def lexicographic_reference(h: Hierarchy) -> np.ndarray:
@@ -137,3 +137,13 @@ def test_levels_below_a_full_rank_stack_get_rank_zero_and_reuse_buffers():
         np.testing.assert_allclose(sol.x, want.x, rtol=0, atol=1e-12)
         np.testing.assert_allclose(sol.level_residuals, want.level_residuals, atol=1e-12)
         assert sol.x is not r.solve(h).x  # each Solution owns its x
+
+
+@pytest.mark.parametrize("kernel", PinvResolver.KERNELS)
+def test_an_overflowing_answer_is_a_failure_not_a_number(kernel):
+    """x = b / s with s = 1e-150 and b = 1e300 is Inf: reported as FAILED with a NaN x."""
+    h = Hierarchy([Level([Task(np.array([[1e-150, 0.0]]), np.array([1e300]))])])
+    with np.errstate(over="ignore", invalid="ignore"):
+        sol = PinvResolver(kernel=kernel).solve(h)
+    assert sol.status is Status.FAILED and np.isnan(sol.x).all()
+    assert "not finite" in sol.message and sol.failed_level == 0
