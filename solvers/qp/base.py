@@ -158,15 +158,23 @@ def check(problem: QPProblem, result: QPResult, tol: float) -> tuple[bool, str, 
     if x.shape != (problem.n,):
         return False, f"solution has shape {x.shape}, expected ({problem.n},)", None
     fast = equality_accuracy(problem, x, result.y)  # finiteness and residuals in one call
-    finite = fast[0] if fast is not None else bool(np.all(np.isfinite(x)))
+    if fast is not None:
+        return judge(result, fast[0], Accuracy(eq=fast[1], ineq=0.0, dual=fast[2]), tol)
+    finite = bool(np.all(np.isfinite(x)))
+    measured = finite and result.status != "infeasible"
+    return judge(result, finite, _accuracy_numpy(problem, x, result) if measured else None, tol)
+
+
+def judge(
+    result: QPResult, finite: bool, acc: Accuracy | None, tol: float
+) -> tuple[bool, str, Accuracy | None]:
+    """:func:`check`'s verdict on an answer already measured (``acc`` may be ``None`` only when
+    the answer is not finite or reported infeasible). Also used by the cascade, which measures
+    its equality QPs' answers in its own compiled call with :func:`kkt.kkt_equality`."""
     if not finite:
         return False, f"non-finite solution (status {result.raw_status or result.status})", None
     if result.status == "infeasible":
         return False, f"reported infeasible ({result.raw_status})", None
-    if fast is not None:
-        acc = Accuracy(eq=fast[1], ineq=0.0, dual=fast[2])
-    else:
-        acc = _accuracy_numpy(problem, x, result)
     # "not <=" rather than ">": a NaN residual (NaN in the data or in the duals) must fail too.
     if not acc.primal <= tol:
         return False, f"primal residual {acc.primal:.2e} > tolerance {tol:.1e}", acc

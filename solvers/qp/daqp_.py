@@ -8,11 +8,14 @@ they split into our ``y`` and ``z``.
 The state maps each problem shape to a :class:`_Workspace`: a ``daqp.Model`` whose settings are
 set once, with its own constraint, bound and sense arrays. A later problem of that shape is sent
 through ``Model.update`` (the same factorisation as the one-shot ``daqp.solve``, whose keyword
-settings alone cost ~3 us a call). An equality-only problem's C-contiguous writable float64
-``A`` and ``b`` are handed over without a copy (daqp copies what it keeps into its workspace).
-``H`` and ``f`` are re-sent unless they are the very read-only arrays sent last time (the
-cascade's constant ``P = I``, ``q = 0``): read-only data cannot have changed in between, and
-re-sending ``H`` costs a refactorisation.
+settings alone cost ~3 us a call). The first problem of a shape is solved one-shot and the shape
+only recorded: a Model's setup and release cost more than it saves on a shape that never comes
+back (a cascade's random test draws), while a control loop's levels repeat theirs every tick.
+
+An equality-only problem's C-contiguous writable float64 ``A`` and ``b`` are handed over without
+a copy (daqp copies what it keeps into its workspace). ``H`` and ``f`` are re-sent unless they
+are the very read-only arrays sent last time (the cascade's constant ``P = I``, ``q = 0``):
+read-only data cannot have changed in between, and re-sending ``H`` costs a refactorisation.
 """
 
 from __future__ import annotations
@@ -55,11 +58,10 @@ def _own(a: np.ndarray) -> bool:
 class _Workspace:
     """A ``daqp.Model`` for one shape ``(n, m_eq, m_in)``, with its own data arrays."""
 
-    __slots__ = ("model", "H", "f", "C", "upper", "lower", "sense", "P_sent", "q_sent", "m_eq")
+    __slots__ = ("model", "H", "f", "C", "upper", "lower", "sense", "P_sent", "q_sent", "taken")
 
     def __init__(self, problem: QPProblem, settings: dict):
         n, m_eq, m_in = problem.shape_key
-        self.m_eq = m_eq
         self.H = np.array(problem.P, dtype=float, order="C")
         self.f = np.array(problem.q, dtype=float)
         self.C = np.empty((m_eq + m_in, n))
@@ -67,6 +69,7 @@ class _Workspace:
         self.lower = np.full(m_eq + m_in, -np.inf)
         self.sense = np.concatenate([np.full(m_eq, _EQUALITY), np.zeros(m_in)]).astype(np.intc)
         self.P_sent, self.q_sent = problem.P, problem.q
+        self.taken = (None, None)  # the last (A, b) handed over without a copy
         C, upper, lower = self._rows(problem)
         self.model = daqp.Model()
         current = self.model.settings  # before setup: setup factorises H under these settings
@@ -78,14 +81,18 @@ class _Workspace:
 
     def _rows(self, problem: QPProblem) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``[A; G]``, upper and lower bounds, without a copy where daqp can take the arrays."""
-        m_eq = self.m_eq
-        if problem.G.shape[0] == 0 and _own(problem.A) and _own(problem.b):
-            return problem.A, problem.b, problem.b
-        self.C[:m_eq] = problem.A
+        A, b = problem.A, problem.b
+        if problem.G.shape[0] == 0:
+            taken_A, taken_b = self.taken
+            if (A is taken_A and b is taken_b) or (_own(A) and _own(b)):
+                self.taken = (A, b)  # dtype and layout are fixed for an array object
+                return A, b, b
+        m_eq = A.shape[0]
+        self.C[:m_eq] = A
         self.C[m_eq:] = problem.G
-        self.upper[:m_eq] = problem.b
+        self.upper[:m_eq] = b
         self.upper[m_eq:] = problem.h
-        self.lower[:m_eq] = problem.b
+        self.lower[:m_eq] = b
         return self.C, self.upper, self.lower
 
     def update(self, problem: QPProblem) -> int:
@@ -101,7 +108,7 @@ class _Workspace:
         if self.C.shape[0] == 0:  # no rows: daqp's update would index the empty buffers
             return int(self.model.update(H=H, f=f)) if H is not None or f is not None else 0
         C, upper, lower = self._rows(problem)
-        return int(self.model.update(H, f, C, upper, lower))
+        return self.model.update(H, f, C, upper, lower)
 
 
 class _SetupFailed(Exception):
@@ -143,6 +150,9 @@ class Backend:
             if ws is None:
                 if len(spaces) >= _MAX_SHAPES:
                     spaces.clear()
+                if key not in spaces:  # a shape seen for the first time: one-shot
+                    spaces[key] = None
+                    return self._one_shot(problem), spaces
                 ws = _Workspace(problem, self.tolerances)
                 spaces[key] = ws
             else:
@@ -156,20 +166,32 @@ class Backend:
         except Exception as exc:  # daqp raises ValueError/TypeError on bad buffers
             spaces.pop(key, None)
             return QPResult(x=None, status="failed", raw_status=str(exc)), spaces
-        status = _STATUS.get(flag, _UNKNOWN)[0]
-        if status not in _GIVEN:
-            return _status_only(flag), spaces
-        lam = info["lam"]  # Model.solve returns copies: x and lam are ours
-        m_eq = key[1]
-        result = QPResult(
-            x,
-            status,
-            _RAW[flag],
-            lam if key[2] == 0 else lam[:m_eq],
-            lam[m_eq:],
-            info["iterations"],
+        return _result(key, x, flag, info), spaces  # Model.solve returns copies: x, lam are ours
+
+    def _one_shot(self, problem: QPProblem) -> QPResult:
+        """``daqp.solve`` on freshly stacked data (no state)."""
+        key = problem.shape_key
+        _, m_eq, m_in = key
+        C = np.ascontiguousarray(np.vstack([problem.A, problem.G]), dtype=float)
+        upper = np.concatenate([problem.b, problem.h]).astype(float)
+        lower = np.concatenate([problem.b, np.full(m_in, -np.inf)]).astype(float)
+        sense = np.concatenate([np.full(m_eq, _EQUALITY), np.zeros(m_in)]).astype(np.intc)
+        H = np.array(problem.P, dtype=float, order="C")  # writable: daqp takes no read-only data
+        x, _, flag, info = daqp.solve(
+            H, np.array(problem.q, dtype=float), C, upper, lower, sense, **self.tolerances
         )
-        return result, spaces
+        return _result(key, x, flag, info)
+
+
+def _result(key: tuple[int, int, int], x: np.ndarray, flag: int, info: dict) -> QPResult:
+    """A :class:`QPResult` from daqp's outputs (``x`` and ``info["lam"]`` owned by the caller)."""
+    status = _STATUS.get(flag, _UNKNOWN)[0]
+    if status not in _GIVEN:
+        return _status_only(flag)
+    lam = info["lam"]
+    m_eq = key[1]
+    y = lam if key[2] == 0 else lam[:m_eq]
+    return QPResult(x, status, _RAW[flag], y, lam[m_eq:], info["iterations"])
 
 
 _UNKNOWN = ("failed", "unknown exit flag")

@@ -7,7 +7,9 @@ splits into our ``y`` and ``z``.
 
 The data is dense, so the sparse matrices are given a *full* pattern (every entry stored, zeros
 included): the pattern then depends on the shape only and ``update(Px=..., Ax=...)`` is always
-legal, whatever entries happen to be zero this tick.
+legal, whatever entries happen to be zero this tick. ``P`` and ``q`` are not re-sent when they are
+the very read-only arrays sent last time (the cascade's constant ``P``, ``q``): read-only data
+cannot have changed in between. An equality-only problem's rows go over without stacking.
 """
 
 from __future__ import annotations
@@ -49,11 +51,33 @@ def _full_csc(M: np.ndarray, upper: bool = False) -> sp.csc_matrix:
     return sp.csc_matrix((data, indices, indptr), shape=M.shape)
 
 
+_TRIL: dict[int, tuple[np.ndarray, np.ndarray]] = {}  # n -> np.tril_indices(n), made once
+
+
 def _values(M: np.ndarray, upper: bool = False) -> np.ndarray:
     """The stored values of :func:`_full_csc`, in its (column-major) order."""
     if upper:
-        return M.T[np.tril_indices(M.shape[0])].astype(float)
+        n = M.shape[0]
+        idx = _TRIL.get(n)
+        if idx is None:
+            idx = _TRIL[n] = np.tril_indices(n)
+        return M.T[idx].astype(float)
     return np.asarray(M, dtype=float).ravel(order="F")
+
+
+class _Sent:
+    """What the solver object was last given: ``P`` and ``q`` by identity."""
+
+    __slots__ = ("P", "q")
+
+    def __init__(self, P, q):
+        self.P, self.q = P, q
+
+    def changed(self, P: np.ndarray, q: np.ndarray) -> tuple[bool, bool]:
+        new_P = P is not self.P or P.flags.writeable
+        new_q = q is not self.q or q.flags.writeable
+        self.P, self.q = P, q
+        return new_P, new_q
 
 
 class Backend:
@@ -79,18 +103,25 @@ class Backend:
         self.accuracy = 1e-9
 
     def solve(self, problem: QPProblem, state: Any = None) -> tuple[QPResult, Any]:
-        """Solve ``problem``; ``state`` is ``(shape_key, osqp.OSQP)`` from the last call."""
+        """Solve ``problem``; ``state`` is ``(shape_key, osqp.OSQP, what it was sent)``."""
         key = problem.shape_key
         m_eq = key[1]
-        C = np.vstack([problem.A, problem.G])
-        lower = np.concatenate([problem.b, np.full(key[2], -np.inf)])
-        upper = np.concatenate([problem.b, problem.h])
+        if key[2]:
+            C = np.vstack([problem.A, problem.G])
+            lower = np.concatenate([problem.b, np.full(key[2], -np.inf)])
+            upper = np.concatenate([problem.b, problem.h])
+        else:  # equalities only: l = u = b, no stacking
+            C, lower, upper = problem.A, problem.b, problem.b
         try:
             if state is not None and state[0] == key:
-                solver = state[1]
-                solver.update(
-                    Px=_values(problem.P, upper=True), Ax=_values(C), q=problem.q, l=lower, u=upper
-                )
+                _, solver, sent = state
+                new_P, new_q = sent.changed(problem.P, problem.q)
+                data = {"Ax": _values(C), "l": lower, "u": upper}
+                if new_P:
+                    data["Px"] = _values(problem.P, upper=True)
+                if new_q:
+                    data["q"] = problem.q
+                solver.update(**data)
             else:
                 solver = osqp.OSQP()
                 solver.setup(
@@ -101,6 +132,7 @@ class Backend:
                     upper,
                     **self.tolerances,
                 )
+                sent = _Sent(problem.P, problem.q)
             # Polishing prints to fd 1 when no row is active; equality rows always are, so only
             # problems without equalities need the (cheap, but not free) redirection.
             quiet = c_stdout_silenced() if m_eq == 0 else contextlib.nullcontext()
@@ -120,4 +152,4 @@ class Backend:
             iterations=int(info.iter),
             extras={"status_polish": int(info.status_polish)},
         )
-        return result, (key, solver)
+        return result, (key, solver, sent)

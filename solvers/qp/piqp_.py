@@ -5,6 +5,8 @@ PIQP's form is ``min 1/2 x^T P x + c^T x  s.t.  A x = b,  h_l <= G x <= h_u`` wi
 lower bound, so ``z_l`` is zero and our ``z`` is ``z_u - z_l``.
 
 The matrices must be Fortran-ordered (PIQP binds Eigen's column-major matrices without a copy).
+``P`` and ``c`` are not re-sent when they are the very read-only arrays sent last time (the
+cascade's constant ``P``, ``q``): read-only data cannot have changed in between.
 """
 
 from __future__ import annotations
@@ -60,11 +62,10 @@ class Backend:
         return solver
 
     def solve(self, problem: QPProblem, state: Any = None) -> tuple[QPResult, Any]:
-        """Solve ``problem``; ``state`` is ``(shape_key, piqp.DenseSolver)`` from the last call."""
+        """Solve ``problem``; ``state`` is ``(shape_key, piqp.DenseSolver, (P, q) sent)``."""
         key = problem.shape_key
+        P, q = problem.P, problem.q
         data = {
-            "P": _f(problem.P),
-            "c": np.asarray(problem.q, dtype=float),
             "A": _f(problem.A),
             "b": np.asarray(problem.b, dtype=float),
             "G": _f(problem.G),
@@ -72,11 +73,15 @@ class Backend:
         }
         try:
             if state is not None and state[0] == key:
-                solver = state[1]
+                _, solver, (P_sent, q_sent) = state
+                if P is not P_sent or P.flags.writeable:
+                    data["P"] = _f(P)
+                if q is not q_sent or q.flags.writeable:
+                    data["c"] = np.asarray(q, dtype=float)
                 solver.update(**data)
             else:
                 solver = self._build()
-                solver.setup(**data)
+                solver.setup(P=_f(P), c=np.asarray(q, dtype=float), **data)
             status_raw = solver.solve()
         except Exception as exc:  # PIQP raises ValueError on inconsistent dimensions
             return QPResult(x=None, status="failed", raw_status=str(exc)), None
@@ -91,4 +96,4 @@ class Backend:
             z=np.array(res.z_u) - np.array(res.z_l) if given else None,
             iterations=int(res.info.iter),
         )
-        return result, (key, solver)
+        return result, (key, solver, (P, q))

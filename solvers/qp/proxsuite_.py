@@ -3,7 +3,9 @@
 ProxQP's form is ours: ``min 1/2 x^T H x + g^T x  s.t.  A x = b,  l <= C x <= u`` with the
 multipliers in our sign convention (``H x + g + A^T y + C^T z = 0``), so ``y`` and ``z`` are passed
 through. The lower bound of every row of ``C`` is "minus infinity", which ProxQP takes to be any
-value below ``-1e20``.
+value below ``-1e20``; that array is made once per shape. ``H`` and ``g`` are not re-sent when
+they are the very read-only arrays sent last time (the cascade's constant ``P``, ``q``): read-only
+data cannot have changed in between.
 """
 
 from __future__ import annotations
@@ -65,37 +67,60 @@ class Backend:
         return qp
 
     def solve(self, problem: QPProblem, state: Any = None) -> tuple[QPResult, Any]:
-        """Solve ``problem``; ``state`` is ``(shape_key, proxqp object)`` from the last call."""
+        """Solve ``problem``; ``state`` is ``(shape_key, proxqp object, what it holds)``."""
         key = problem.shape_key
-        data = {
-            "H": problem.P,
-            "g": problem.q,
-            "A": problem.A if key[1] else None,
-            "b": problem.b if key[1] else None,
-            "C": problem.G if key[2] else None,
-            "l": np.full(key[2], _NO_LOWER) if key[2] else None,
-            "u": problem.h if key[2] else None,
-        }
+        P, q = problem.P, problem.q
         try:
             if state is not None and state[0] == key:
-                qp = state[1]
-                qp.update(**data, update_preconditioner=True)
+                _, qp, held = state
+                unchanged_H = P is held.P and not P.flags.writeable
+                unchanged_g = q is held.q and not q.flags.writeable
+                qp.update(
+                    None if unchanged_H else P,
+                    None if unchanged_g else q,
+                    problem.A if key[1] else None,
+                    problem.b if key[1] else None,
+                    problem.G if key[2] else None,
+                    held.lower,
+                    problem.h if key[2] else None,
+                    update_preconditioner=True,
+                )
+                held.P, held.q = P, q
             else:
                 qp = self._build(problem)
-                qp.init(**data)
+                held = _Held(P, q, np.full(key[2], _NO_LOWER) if key[2] else None)
+                qp.init(
+                    H=P,
+                    g=q,
+                    A=problem.A if key[1] else None,
+                    b=problem.b if key[1] else None,
+                    C=problem.G if key[2] else None,
+                    l=held.lower,
+                    u=problem.h if key[2] else None,
+                )
             qp.solve()
         except Exception as exc:  # proxsuite raises ValueError/RuntimeError from C++
             return QPResult(x=None, status="failed", raw_status=str(exc)), None
-        info = qp.results.info
+        results = qp.results
+        info = results.info
         status = _STATUS.get(info.status, "failed")
         given = status not in ("infeasible", "failed")  # an iterate worth checking, with its duals
         result = QPResult(
-            x=np.array(qp.results.x) if given else None,
+            x=np.array(results.x) if given else None,
             status=status,
             raw_status=str(info.status.name),
-            y=np.array(qp.results.y) if given else None,
-            z=np.array(qp.results.z) if given else None,
+            y=np.array(results.y) if given else None,
+            z=np.array(results.z) if given else None,
             iterations=int(info.iter),
             extras={"pri_res": float(info.pri_res), "dua_res": float(info.dua_res)},
         )
-        return result, (key, qp)
+        return result, (key, qp, held)
+
+
+class _Held:
+    """What the proxqp object was last given: ``H`` and ``g`` by identity, and the lower bounds."""
+
+    __slots__ = ("P", "q", "lower")
+
+    def __init__(self, P, q, lower):
+        self.P, self.q, self.lower = P, q, lower

@@ -1,0 +1,181 @@
+"""The cascade's per-level data, compiled: the rank decision and the level's equality QP.
+
+For level ``i`` with rows ``A_i, b_i`` and the projector ``N_{i-1}`` onto the space the levels
+above leave free (000 eq. (7)), :func:`_level` forms ``M = A_i N_{i-1}`` and rotates its rows by
+the one-sided Jacobi of :mod:`solvers.pinv_kernel` (``R M = W``, rows of ``W`` orthogonal;
+``s`` = row norms, ``V^T`` = normalised rows, ``U = R^T``). It keeps the directions with
+``s > max(rtol s_max, NOISE_FLOOR ||A_i||)``, the rule of :func:`solvers.linalg.threshold`, on
+the very matrices the compiled pinv recursion builds (same loops, same order, compiled with
+pinv's own ``FASTMATH`` flags), so that both resolvers take the same rank decisions. The level's
+QP data is then
+
+    C = U_r^T A_i N_{i-1} = W_r,      d = U_r^T (b_i - A_i x_{i-1}) = R_r e
+
+and ``N_i = N_{i-1} (I - v v^T)`` for each kept ``v = W_k / s_k`` (000 eq. (7)), in place.
+
+One compiled call per level (:func:`step`) also takes the previous level's QP answer: it measures
+it with :func:`solvers.qp.kkt.kkt_equality` (``base.check``'s metric; the verdict stays with
+``base.judge``) and lifts it, ``x_new = x + N_{i-1} dx``, before building the level from
+``x_new``; :func:`finish` does the same for the last answer and computes the residuals. If the
+verdict rejects the answer, ``x`` was not touched. Plain loops on preallocated arrays: at these
+sizes a BLAS call, an allocation or one more crossing into compiled code costs more than the
+arithmetic.
+
+Work arrays, packed to keep the calls cheap (numba's dispatch is paid per argument):
+``mats[0] = N``, ``mats[1] = N_{i-1}``, ``mats[2] = M``, ``mats[3] = W`` (the leading rows of
+``(K, n)`` slabs, ``K = max(n, rows of the largest level)``: ``mats[j, :m]`` is C-contiguous, so
+the long inner loops vectorise), ``R`` its own ``(K, K)`` array, ``vecs[0]`` the singular values,
+``vecs[1] = e``, ``vecs[2] = v``; ``A_all``, ``b_all`` all levels stacked.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from solvers import pinv_kernel
+from solvers.numba_deps import track
+from solvers.pinv_kernel import FASTMATH, _jacobi_rows
+from solvers.qp import kkt
+from solvers.qp.kkt import kkt_equality
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _level(A, b, lo, fresh, x, mats, R, vecs, C, d, A_all, b_all, rtol, nf):  # pragma: no cover
+    """Level rows ``A, b``: fill ``C[:r], d[:r]`` and shrink ``N``; ``(r, converged)``.
+
+    The rows are also copied to ``A_all[lo:], b_all[lo:]`` (for the residuals). ``fresh``: no
+    level above kept a direction, so ``x = 0`` and ``N = I`` (000 eq. (6)-(7)) and ``M = A``
+    (pinv's exact shortcut). ``nf`` is the noise floor.
+    """
+    mi, n = A.shape
+    N = mats[0, :n]
+    if fresh:
+        x[:] = 0.0
+        N[:, :] = 0.0
+        for p in range(n):
+            N[p, p] = 1.0
+    A_all[lo : lo + mi] = A
+    b_all[lo : lo + mi] = b
+    if mi == 0:
+        return 0, True
+    M = mats[2, :mi]
+    W = mats[3, :mi]
+    R = R[:mi, :mi]
+    s = vecs[0, :mi]
+    e = vecs[1, :mi]
+    scale = 0.0
+    for a in range(mi):  # M = A_i N_{i-1}, e = b_i - A_i x_{i-1}, as pinv_recursion forms them
+        acc_e = b[a]
+        for q in range(n):
+            aq = A[a, q]
+            scale += aq * aq
+            acc_e -= aq * x[q]
+        e[a] = acc_e
+        if fresh:
+            for q in range(n):
+                M[a, q] = A[a, q]
+            continue
+        for q in range(n):
+            acc = 0.0
+            for p in range(n):
+                acc += A[a, p] * N[p, q]
+            M[a, q] = acc
+    converged = _jacobi_rows(M, R, W, s)
+    s_max = 0.0
+    for k in range(mi):
+        acc = 0.0
+        for q in range(n):
+            acc += W[k, q] * W[k, q]
+        s[k] = np.sqrt(acc)  # singular values
+        s_max = max(s_max, s[k])
+    if s_max <= 0.0:
+        return 0, converged
+    thr = max(rtol * s_max, nf * np.sqrt(scale))  # 000 section 7 + noise floor
+    mats[1, :n] = N  # N_{i-1}, for the lift of this level's answer
+    Nv = M[0]  # M is spent: its first row holds N v
+    v = vecs[2, :n]
+    r = 0
+    for k in range(mi):
+        if s[k] <= thr:
+            continue
+        c = 0.0
+        for a in range(mi):
+            c += R[k, a] * e[a]
+        d[r] = c  # U_r^T (b_i - A_i x_{i-1})
+        for q in range(n):
+            C[r, q] = W[k, q]  # U_r^T A_i N_{i-1} = S_r V_r^T
+            v[q] = W[k, q] / s[k]
+        r += 1
+        for p in range(n):  # 000 eq. (7): N (I - v v^T), undamped, as pinv_recursion
+            acc = 0.0
+            for q in range(n):
+                acc += N[p, q] * v[q]
+            Nv[p] = acc
+        for p in range(n):
+            for q in range(n):
+                N[p, q] -= Nv[p] * v[q]
+    return r, converged
+
+
+@njit(cache=True)
+def _measure_and_lift(x, x_new, mats, P, q, C, d, dx, y, with_dual):  # pragma: no cover - compiled
+    """``(finite, eq, dual)`` of the answer ``dx`` of ``min 1/2 dx^T P dx + q^T dx, C dx = d``,
+    and ``x_new = x + N_{i-1} dx`` (the level's step mapped into the space left free above)."""
+    # the caller has checked the shapes (cascade_projector._answer): the loops index unchecked
+    _, finite, eq, dual = kkt_equality(P, q, C, d, dx, y, with_dual)
+    n = x.shape[0]
+    for p in range(n):
+        acc = 0.0
+        for k in range(n):
+            acc += mats[1, p, k] * dx[k]
+        x_new[p] = x[p] + acc
+    return finite, eq, dual
+
+
+@njit(cache=True)
+def step(
+    A, b, lo, fresh, x, x_new, mats, R, vecs, C, d, A_all, b_all, rtol, nf, P, q, Cp, dp, dx, y, wd
+):  # pragma: no cover - compiled
+    """Measure and lift the pending answer ``dx`` (its QP is ``P, q, Cp, dp``; none if ``dx`` is
+    empty; ``wd``: with multipliers ``y``), then build the level ``A, b`` (rows ``lo:`` of the
+    stacked levels) from the lifted ``x`` (:func:`_level`).
+
+    Returns ``(r, converged, finite, eq, dual)``; the last three describe the pending answer
+    (``True, 0, NaN`` without one).
+    """
+    finite, eq, dual = True, 0.0, np.nan
+    xs = x
+    if dx.shape[0]:
+        finite, eq, dual = _measure_and_lift(x, x_new, mats, P, q, Cp, dp, dx, y, wd)
+        xs = x_new
+    r, converged = _level(A, b, lo, fresh, xs, mats, R, vecs, C, d, A_all, b_all, rtol, nf)
+    return r, converged, finite, eq, dual
+
+
+@njit(cache=True)
+def finish(A, b, offsets, x, x_new, mats, P, q, Cp, dp, dx, y, wd):  # pragma: no cover - compiled
+    """Measure and lift the pending answer as :func:`step` does; then ``||A_i x - b_i||`` of
+    every level (rows between ``offsets``). Returns ``(x, residuals, finite, eq, dual)`` with
+    ``x`` a fresh array."""
+    finite, eq, dual = True, 0.0, np.nan
+    xs = x
+    if dx.shape[0]:
+        finite, eq, dual = _measure_and_lift(x, x_new, mats, P, q, Cp, dp, dx, y, wd)
+        xs = x_new
+    L = offsets.shape[0] - 1
+    n = A.shape[1]
+    res = np.zeros(L)
+    for i in range(L):
+        acc = 0.0
+        for a in range(offsets[i], offsets[i + 1]):
+            t = -b[a]
+            for k in range(n):
+                t += A[a, k] * xs[k]
+            acc += t * t
+        res[i] = np.sqrt(acc)
+    return xs.copy(), res, finite, eq, dual
+
+
+# pinv's rotations and check's metric are compiled into these: recompile when they change
+track((_level, _measure_and_lift, step, finish), pinv_kernel, kkt)
