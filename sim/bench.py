@@ -20,7 +20,7 @@ from solvers import available_backends
 from stc.hierarchy import Hierarchy, Level, Task
 from stc.robots import get_robot
 
-QUICK_BACKENDS = ("daqp", "quadprog", "proxsuite", "osqp")
+QUICK_BACKENDS = ("daqp", "daqp-c", "quadprog", "proxsuite", "osqp")
 PACKAGES = (
     "numpy", "scipy", "numba", "mujoco", "pin", "casadi", "daqp", "osqp", "proxsuite",
     "quadprog", "piqp", "qpsolvers", "clarabel", "pin-pink", "mink",
@@ -83,7 +83,9 @@ def scaled_hierarchies(n: int, levels: int, count: int, seed: int = 0) -> list[H
 
 
 def resolver_specs(quick: bool) -> list[tuple[str, str | None, dict]]:
-    backends = available_backends()
+    from solvers.registry import compiled_cascades
+
+    backends = available_backends() + compiled_cascades()
     chosen = [b for b in backends if b in QUICK_BACKENDS] if quick else backends
     specs = [("pinv", None, {"kernel": "jacobi"}), ("pinv", None, {"kernel": "lapack"})]
     return specs + [("cascade", b, {}) for b in chosen]

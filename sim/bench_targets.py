@@ -31,6 +31,8 @@ def evaluate(data: dict) -> list[dict]:
     cascade_case = _case(data, "solve_000", "cascade:daqp")
     cascade = _get(cascade_case)
     agreement = _get(cascade_case, "max_rel_vs_pinv")
+    compiled_case = _case(data, "solve_000", "cascade:daqp-c")  # the whole cascade compiled
+    cascade_c, agreement_c = _get(compiled_case), _get(compiled_case, "max_rel_vs_pinv")
     pink = _get(_peer(data, "pink.solve_ik"))
     tick = _case(data, "tick_000", "pinv")
     compiled = _get(_case(data, "tick_000", "compiled:c"))
@@ -42,6 +44,12 @@ def evaluate(data: dict) -> list[dict]:
          "solve_000 cascade:daqp max_rel_vs_pinv"),
         ("pink.solve_ik / cascade:daqp", pink / cascade, 4.0, ">=",
          "pink.solve_ik, cascade:daqp"),
+        ("cascade:daqp-c 000 solve median [us]", cascade_c, 20.0, "<=",
+         "solve_000 cascade:daqp-c"),
+        ("cascade:daqp-c max rel. disagreement with pinv", agreement_c, 1e-8, "<=",
+         "solve_000 cascade:daqp-c max_rel_vs_pinv"),
+        ("pink.solve_ik / cascade:daqp-c", pink / cascade_c, 4.0, ">=",
+         "pink.solve_ik, cascade:daqp-c"),
         ("000 tick / its solve (pinv, closed loop)", _get(tick, "tick_over_solve"), 2.0, "<=",
          "tick_000 pinv: median tick / median solve of the same ticks"),
         ("compiled 000 tick, C side [us]", compiled, 3.0, "<=", "tick_000 compiled:c"),

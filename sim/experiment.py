@@ -25,7 +25,7 @@ from sim.plant import Plant, PlantConfig, SimulationDiverged
 from sim.record import RunLog, read_log, write_manifest
 from sim.scenes import make_scene
 from solvers import available_backends, make_resolver
-from solvers.cascade import CascadeResolver
+from solvers.registry import cascade_resolver, compiled_cascades
 from solvers.replay import RecordingResolver, replay
 from stc import __version__
 from stc.atomic import write_json_atomic
@@ -173,15 +173,18 @@ def generic_metrics(records: list[dict], timing: list[dict]) -> dict:
     return out
 
 
-def replay_backends(spec: list[str]) -> list[str]:
-    return available_backends() if spec == ["all"] else list(spec)
+def replay_backends(spec: list[str], form: str = "reduced") -> list[str]:
+    if spec != ["all"]:
+        return list(spec)
+    compiled = compiled_cascades() if form == "reduced" else []  # they pose the reduced form
+    return available_backends() + compiled
 
 
 def replay_all(ticks, cfg: Config, main: ResolverConfig) -> dict:
     """Every recorded tick of the main run re-solved by each replay backend."""
     out, worst = {}, 0.0
-    for backend in replay_backends(cfg.compare.replay):
-        rep = replay(ticks, CascadeResolver(backend, rtol=main.rtol, form=main.form))
+    for backend in replay_backends(cfg.compare.replay, main.form):
+        rep = replay(ticks, cascade_resolver(backend, rtol=main.rtol, form=main.form))
         out[f"replay_max_rel:{backend}"] = rep["max_rel"]
         out[f"replay_failures:{backend}"] = rep["failures"]
         worst = max(worst, rep["max_rel"] if rep["failures"] == 0 else float("inf"))

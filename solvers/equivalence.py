@@ -14,10 +14,10 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from solvers.cascade import CascadeResolver
 from solvers.draws import PROFILES, draw_hierarchy, relative_disagreement
 from solvers.pinv import PinvResolver
 from solvers.qp import available
+from solvers.registry import COMPILED_CASCADES, cascade_resolver, compiled_cascades
 
 
 def resolver_key(backend: str, form: str) -> str:
@@ -38,11 +38,14 @@ def run_equivalence(
     "truncated_draws", "median_solve_us", "worst_profile", "first_failure"}}``.
     """
     rng = np.random.default_rng(seed)
-    backends = list(backends) if backends is not None else available()
+    backends = list(backends) if backends is not None else available() + compiled_cascades()
     pinv = PinvResolver(rtol=rtol)
     exact = PinvResolver(rtol=0.0)
-    resolvers = {
-        resolver_key(b, f): CascadeResolver(b, rtol=rtol, form=f) for b in backends for f in forms
+    resolvers = {  # a compiled cascade solves the reduced form only
+        resolver_key(b, f): cascade_resolver(b, rtol=rtol, form=f)
+        for b in backends
+        for f in forms
+        if f == "reduced" or b not in COMPILED_CASCADES
     }
     rel: dict[str, list[float]] = {k: [] for k in resolvers}
     rel_trunc: dict[str, list[float]] = {k: [] for k in resolvers}

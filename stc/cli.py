@@ -47,6 +47,11 @@ def cmd_backends(args) -> int:
     data["experimental"] = {k: v for k, v in qp.EXPERIMENTAL.items() if k in here}
     for name in data["available"]:
         print(f"  {name}")
+    from solvers.registry import compiled_cascades
+
+    data["compiled_cascades"] = compiled_cascades()
+    for name in data["compiled_cascades"]:
+        print(f"  {name:24s} compiled cascade (reduced form only; backend = {name!r})")
     for name, why in data["experimental"].items():
         print(f"  {name:24s} experimental, not certified: {why}")
     for name, extra in data["missing"].items():

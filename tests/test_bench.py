@@ -20,7 +20,7 @@ def test_quick_bench_writes_the_schema(tmp_path):
     assert all(c["median_us"] > 0 for c in data["cases"])
     assert data["machine"]["versions"]["numpy"]
     assert (tmp_path / "bench.png").stat().st_size > 0
-    assert len(data["targets"]) == 9
+    assert len(data["targets"]) == 12
     tick = next(c for c in data["cases"] if c["name"] == "tick_000" and c["resolver"] == "pinv")
     assert tick["tick_over_solve"] > 1.0  # the tick contains its solve
     solve = [c for c in data["cases"] if c["name"] == "solve_000"]
