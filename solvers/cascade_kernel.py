@@ -6,7 +6,10 @@ the one-sided Jacobi of :mod:`solvers.pinv_kernel` (``R M = W``, rows of ``W`` o
 ``s`` = row norms, ``V^T`` = normalised rows, ``U = R^T``). It keeps the directions with
 ``s > max(rtol s_max, NOISE_FLOOR ||A_i||)``, the rule of :func:`solvers.linalg.threshold`, on
 the very matrices the compiled pinv recursion builds (same loops, same order, compiled with
-pinv's own ``FASTMATH`` flags), so that both resolvers take the same rank decisions. The level's
+pinv's own ``FASTMATH`` flags), so that both resolvers take the same rank decisions (one
+exception: when a single free direction is left, pinv takes its one singular value
+``||A_i z||`` without rotations, :func:`solvers.pinv_kernel._one_direction`; the decision -- keep
+it above the noise floor -- can then differ only within rounding of that floor). The level's
 QP data is then
 
     C = U_r^T A_i N_{i-1} = W_r,      d = U_r^T (b_i - A_i x_{i-1}) = R_r e

@@ -106,6 +106,47 @@ def pinv_recursion(A, b, offsets, rtol, noise_floor, damping):  # pragma: no cov
 
 
 @njit(cache=True, fastmath=FASTMATH)
+def _one_direction(A, b, r0, mi, x, N, z, rtol, noise_floor, damping):  # pragma: no cover
+    """A level when the levels above left one direction free (``N = z z^T``); its rank (0, 1).
+
+    ``z`` is read off ``N``: its column of largest diagonal, normalised. The step is 000 eq.
+    (6) with ``(A_i N)^+ = z (A_i z)^T / ||A_i z||^2``; the rank decision is the SVD path's
+    (the one singular value ``||A_i z||`` is kept if above the noise floor: ``rtol`` cannot
+    drop the largest singular value).
+    """
+    n = N.shape[0]
+    j = 0
+    for p in range(1, n):
+        if N[p, p] > N[j, j]:
+            j = p
+    if N[j, j] <= 0.0:
+        return 0
+    inv_root = 1.0 / np.sqrt(N[j, j])
+    for p in range(n):
+        z[p] = N[p, j] * inv_root
+    scale = 0.0
+    s2 = 0.0
+    c = 0.0
+    for a in range(mi):
+        acc = 0.0
+        err = b[r0 + a]
+        for q in range(n):
+            aq = A[r0 + a, q]
+            scale += aq * aq
+            acc += aq * z[q]
+            err -= aq * x[q]
+        s2 += acc * acc
+        c += acc * err  # (A_i z) . (b_i - A_i x_{i-1})
+    s = np.sqrt(s2)
+    if s <= 0.0 or s <= max(rtol * s, noise_floor * np.sqrt(scale)):  # 000 section 7 + floor
+        return 0
+    inv = s / (s * s + damping * damping) if damping > 0.0 else 1.0 / s
+    for q in range(n):
+        x[q] += z[q] * (c / s) * inv  # 000 eq. (6): x += z u^T e / s, u = A_i z / s
+    return 1
+
+
+@njit(cache=True, fastmath=FASTMATH)
 def pinv_recursion_into(
     A, b, offsets, rtol, noise_floor, damping, work, x, ranks, res
 ):  # pragma: no cover - compiled
@@ -150,6 +191,12 @@ def pinv_recursion_into(
         mi = offsets[i + 1] - r0
         ranks[i] = 0
         if mi == 0 or free == 0:
+            continue
+        if free == 1 and not identity:
+            # one free direction z: N = z z^T and A_i N = (A_i z) z^T, whose only singular
+            # value is ||A_i z||; no SVD of an m x n matrix for what a 7-DOF arm's self-motion is
+            ranks[i] = _one_direction(A, b, r0, mi, x, N, v, rtol, noise_floor, damping)
+            free -= ranks[i]
             continue
         scale = 0.0
         for a in range(mi):  # M = A_i N_{i-1}, e = b_i - A_i x_{i-1}

@@ -147,3 +147,23 @@ def test_an_overflowing_answer_is_a_failure_not_a_number(kernel):
         sol = PinvResolver(kernel=kernel).solve(h)
     assert sol.status is Status.FAILED and np.isnan(sol.x).all()
     assert "not finite" in sol.message and sol.failed_level == 0
+
+
+def test_a_level_with_one_free_direction_left_equals_the_svd_path():
+    """7 DOF, 3 + 3 rows above: the last level sees one free direction (N = z z^T), taken
+    without an SVD; ranks and answer as LAPACK's, damped or not, kept or dropped."""
+    rng = np.random.default_rng(11)
+    for damping in (0.0, 0.1):
+        fast, ref = PinvResolver(damping=damping), PinvResolver(damping=damping, kernel="lapack")
+        for k in range(20):
+            A3 = rng.standard_normal((7, 7)) if k % 5 else np.zeros((7, 7))  # zero: rank 0
+            h = Hierarchy(
+                [
+                    Level([Task(rng.standard_normal((3, 7)), rng.standard_normal(3))]),
+                    Level([Task(rng.standard_normal((3, 7)), rng.standard_normal(3))]),
+                    Level([Task(A3, rng.standard_normal(7))]),
+                ]
+            )
+            sol, want = fast.solve(h), ref.solve(h)
+            assert sol.level_ranks == want.level_ranks == (3, 3, 1 if k % 5 else 0)
+            np.testing.assert_allclose(sol.x, want.x, rtol=0, atol=1e-12)
