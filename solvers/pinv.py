@@ -16,7 +16,13 @@ import time
 import numpy as np
 
 from solvers.linalg import NOISE_FLOOR, truncated_svd
-from solvers.pinv_kernel import NOT_CONVERGED, OK, pinv_recursion_into, workspace_size
+from solvers.pinv_kernel import (
+    NOT_CONVERGED,
+    OK,
+    pinv_levels_into,
+    pinv_recursion_into,
+    workspace_size,
+)
 from stc.errors import ConfigError
 from stc.hierarchy import Hierarchy, Solution, Status
 
@@ -82,13 +88,22 @@ class PinvResolver:
 
     def _solve_compiled(self, hierarchy: Hierarchy) -> Solution:
         t0 = time.perf_counter()
-        A, b, offsets = hierarchy.stacked()
-        n, L = A.shape[1], len(offsets) - 1
-        work = self._buffers(n, L, A.shape[0])
-        x, ranks, res = self._x, self._ranks, self._res
-        code = pinv_recursion_into(
-            A, b, offsets, self.rtol, NOISE_FLOOR, self.damping, work, x, ranks, res
-        )
+        As, bs, m = _level_arrays(hierarchy)
+        if As is not None:  # the levels' own arrays: no stacking
+            n = As[0].shape[1]
+            work = self._buffers(n, len(As), m)
+            x, ranks, res = self._x, self._ranks, self._res
+            code = pinv_levels_into(
+                As, bs, self.rtol, NOISE_FLOOR, self.damping, work, x, ranks, res
+            )
+        else:
+            A, b, offsets = hierarchy.stacked()
+            n = A.shape[1]
+            work = self._buffers(n, len(offsets) - 1, A.shape[0])
+            x, ranks, res = self._x, self._ranks, self._res
+            code = pinv_recursion_into(
+                A, b, offsets, self.rtol, NOISE_FLOOR, self.damping, work, x, ranks, res
+            )
         if code == NOT_CONVERGED:  # never seen on the test draws; LAPACK is the safe answer
             return self._solve_lapack(hierarchy)
         ok = code == OK
@@ -118,3 +133,24 @@ class PinvResolver:
 
     def __repr__(self) -> str:
         return f"PinvResolver(rtol={self.rtol}, damping={self.damping}, kernel={self.kernel!r})"
+
+
+def _level_arrays(hierarchy: Hierarchy):
+    """``(As, bs, rows)``: each level's ``A``, ``b`` as tuples when every level is one task of
+    equality rows in C-contiguous writeable arrays (what the controllers build), else
+    ``(None, None, 0)`` (then the levels are stacked: several tasks, switching rows, other
+    layouts; numba compiles one type of tuple, and a tuple of mixed layouts is not one)."""
+    As, bs, rows = [], [], 0
+    for lv in hierarchy.levels:
+        if len(lv.tasks) != 1:
+            return None, None, 0
+        t = lv.tasks[0]
+        fa, fb = t.A.flags, t.b.flags  # one compiled type: C-contiguous, writeable float64
+        if t.switching is not None or not (fa.c_contiguous and fb.c_contiguous):
+            return None, None, 0
+        if not (fa.writeable and fb.writeable):
+            return None, None, 0
+        As.append(t.A)
+        bs.append(t.b)
+        rows += t.A.shape[0]
+    return tuple(As), tuple(bs), rows

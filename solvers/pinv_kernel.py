@@ -106,7 +106,7 @@ def pinv_recursion(A, b, offsets, rtol, noise_floor, damping):  # pragma: no cov
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _one_direction(A, b, r0, mi, x, N, z, rtol, noise_floor, damping):  # pragma: no cover
+def _one_direction(A, b, x, N, z, rtol, noise_floor, damping):  # pragma: no cover - compiled
     """A level when the levels above left one direction free (``N = z z^T``); its rank (0, 1).
 
     ``z`` is read off ``N``: its column of largest diagonal, normalised. The step is 000 eq.
@@ -114,7 +114,7 @@ def _one_direction(A, b, r0, mi, x, N, z, rtol, noise_floor, damping):  # pragma
     (the one singular value ``||A_i z||`` is kept if above the noise floor: ``rtol`` cannot
     drop the largest singular value).
     """
-    n = N.shape[0]
+    mi, n = A.shape
     j = 0
     for p in range(1, n):
         if N[p, p] > N[j, j]:
@@ -129,9 +129,9 @@ def _one_direction(A, b, r0, mi, x, N, z, rtol, noise_floor, damping):  # pragma
     c = 0.0
     for a in range(mi):
         acc = 0.0
-        err = b[r0 + a]
+        err = b[a]
         for q in range(n):
-            aq = A[r0 + a, q]
+            aq = A[a, q]
             scale += aq * aq
             acc += aq * z[q]
             err -= aq * x[q]
@@ -147,119 +147,162 @@ def _one_direction(A, b, r0, mi, x, N, z, rtol, noise_floor, damping):  # pragma
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def pinv_recursion_into(
-    A, b, offsets, rtol, noise_floor, damping, work, x, ranks, res
-):  # pragma: no cover - compiled
-    """000 eq. (6)-(7) into caller-owned ``x``, ``ranks``, ``res``; returns :data:`OK`,
-    :data:`NOT_CONVERGED` (a Jacobi sweep limit) or :data:`NOT_FINITE` (a NaN/Inf in ``x``).
+def _level(A, b, x, work, identity, free, rtol, noise_floor, damping):  # pragma: no cover
+    """One level of 000 eq. (6)-(7) on its rows ``A, b``: ``x`` and ``N`` (in ``work``) updated
+    in place; returns ``(rank, converged)``.
 
-    Plain loops on one flat work array (:func:`workspace_size`) owned by the caller: at these
-    sizes a BLAS call, an allocation or boxing a returned array costs more than the arithmetic.
-    Two exact shortcuts: the first level with rows sees ``N = I`` (no product), and a level
-    that finds no free space left (the ranks above add up to ``n``) has rank 0 without an SVD:
-    its ``A N`` is rounding noise, which the noise floor would drop anyway.
+    Exact shortcuts: the first level with rows sees ``N = I`` (``identity``: no product); a
+    level that finds no free space left (``free == 0``) has rank 0 without an SVD (its ``A N``
+    is rounding noise, which the noise floor would drop anyway); with one free direction left,
+    :func:`_one_direction`.
     """
-    m, n = A.shape
-    L = offsets.shape[0] - 1
-    m_max = 0
-    for i in range(L):
-        m_max = max(m_max, offsets[i + 1] - offsets[i])
-    o = 0
-    N = work[o : o + n * n].reshape((n, n))
-    o += n * n
-    M = work[o : o + m_max * n].reshape((m_max, n))
-    o += m_max * n
-    W = work[o : o + m_max * n].reshape((m_max, n))
-    o += m_max * n
-    R = work[o : o + m_max * m_max].reshape((m_max, m_max))
-    o += m_max * m_max
-    e = work[o : o + m_max]
-    s = work[o + m_max : o + 2 * m_max]
-    dnorm = work[o + 2 * m_max : o + 3 * m_max]
-    o += 3 * m_max
-    v = work[o : o + n]
-    Nv = work[o + n : o + 2 * n]
+    mi, n = A.shape
+    if mi == 0 or free == 0:
+        return 0, True
+    N, M, W, R, e, s, dnorm, v, Nv = _views(work, n, mi)
+    if free == 1 and not identity:
+        # one free direction z: N = z z^T and A_i N = (A_i z) z^T, whose only singular
+        # value is ||A_i z||; no SVD of an m x n matrix for what a 7-DOF arm's self-motion is
+        return _one_direction(A, b, x, N, v, rtol, noise_floor, damping), True
+    scale = 0.0
+    for a in range(mi):  # M = A_i N_{i-1}, e = b_i - A_i x_{i-1}
+        acc_e = b[a]
+        for q in range(n):
+            aq = A[a, q]
+            scale += aq * aq
+            acc_e -= aq * x[q]
+        e[a] = acc_e
+        if identity:
+            for q in range(n):
+                M[a, q] = A[a, q]
+            continue
+        for q in range(n):
+            acc = 0.0
+            for p in range(n):
+                acc += A[a, p] * N[p, q]
+            M[a, q] = acc
+    converged = _jacobi_rows(M, R, W, dnorm)
+    s_max = 0.0
+    for k in range(mi):
+        acc = 0.0
+        for q in range(n):
+            acc += W[k, q] * W[k, q]
+        s[k] = np.sqrt(acc)
+        s_max = max(s_max, s[k])
+    if s_max <= 0.0:
+        return 0, converged
+    thr = max(rtol * s_max, noise_floor * np.sqrt(scale))  # 000 section 7 + noise floor
+    r = 0
+    for k in range(mi):
+        if s[k] <= thr:
+            continue
+        r += 1
+        c = 0.0
+        for a in range(mi):
+            c += R[k, a] * e[a]
+        inv = s[k] / (s[k] * s[k] + damping * damping) if damping > 0.0 else 1.0 / s[k]
+        for q in range(n):
+            v[q] = W[k, q] / s[k]
+            x[q] += v[q] * (c * inv)  # 000 eq. (6), one retained direction at a time
+        for p in range(n):
+            acc = 0.0
+            for q in range(n):
+                acc += N[p, q] * v[q]
+            Nv[p] = acc
+        for p in range(n):  # 000 eq. (7): N (I - v v^T), undamped
+            for q in range(n):
+                N[p, q] -= Nv[p] * v[q]
+    return r, converged
+
+
+@njit(cache=True)
+def _views(work, n, mi):  # pragma: no cover - compiled
+    """``N`` (n x n, first: it persists across levels) and the level's scratch, in ``work``."""
+    o = n * n
+    N = work[:o].reshape((n, n))
+    M = work[o : o + mi * n].reshape((mi, n))
+    W = work[o + mi * n : o + 2 * mi * n].reshape((mi, n))
+    o += 2 * mi * n
+    R = work[o : o + mi * mi].reshape((mi, mi))
+    o += mi * mi
+    e = work[o : o + mi]
+    s = work[o + mi : o + 2 * mi]
+    dnorm = work[o + 2 * mi : o + 3 * mi]
+    o += 3 * mi
+    return N, M, W, R, e, s, dnorm, work[o : o + n], work[o + n : o + 2 * n]
+
+
+@njit(cache=True)
+def _start(work, x, n):  # pragma: no cover - compiled
     x[:] = 0.0  # 000 eq. (6): x_0 = 0
+    N = work[: n * n].reshape((n, n))
     N[:, :] = 0.0  # 000 eq. (7): N_0 = I
     for p in range(n):
         N[p, p] = 1.0
-    identity = True  # N is still exactly I
-    free = n  # dimension of the space the levels above left free
-    converged = True
-    for i in range(L):
-        r0 = offsets[i]
-        mi = offsets[i + 1] - r0
-        ranks[i] = 0
-        if mi == 0 or free == 0:
-            continue
-        if free == 1 and not identity:
-            # one free direction z: N = z z^T and A_i N = (A_i z) z^T, whose only singular
-            # value is ||A_i z||; no SVD of an m x n matrix for what a 7-DOF arm's self-motion is
-            ranks[i] = _one_direction(A, b, r0, mi, x, N, v, rtol, noise_floor, damping)
-            free -= ranks[i]
-            continue
-        scale = 0.0
-        for a in range(mi):  # M = A_i N_{i-1}, e = b_i - A_i x_{i-1}
-            acc_e = b[r0 + a]
-            for q in range(n):
-                aq = A[r0 + a, q]
-                scale += aq * aq
-                acc_e -= aq * x[q]
-            e[a] = acc_e
-            if identity:
-                for q in range(n):
-                    M[a, q] = A[r0 + a, q]
-                continue
-            for q in range(n):
-                acc = 0.0
-                for p in range(n):
-                    acc += A[r0 + a, p] * N[p, q]
-                M[a, q] = acc
-        converged &= _jacobi_rows(M[:mi], R[:mi, :mi], W[:mi], dnorm)
-        s_max = 0.0
-        for k in range(mi):
-            acc = 0.0
-            for q in range(n):
-                acc += W[k, q] * W[k, q]
-            s[k] = np.sqrt(acc)
-            s_max = max(s_max, s[k])
-        if s_max <= 0.0:
-            continue
-        thr = max(rtol * s_max, noise_floor * np.sqrt(scale))  # 000 section 7 + noise floor
-        r = 0
-        for k in range(mi):
-            if s[k] <= thr:
-                continue
-            r += 1
-            c = 0.0
-            for a in range(mi):
-                c += R[k, a] * e[a]
-            inv = s[k] / (s[k] * s[k] + damping * damping) if damping > 0.0 else 1.0 / s[k]
-            for q in range(n):
-                v[q] = W[k, q] / s[k]
-                x[q] += v[q] * (c * inv)  # 000 eq. (6), one retained direction at a time
-            for p in range(n):
-                acc = 0.0
-                for q in range(n):
-                    acc += N[p, q] * v[q]
-                Nv[p] = acc
-            for p in range(n):  # 000 eq. (7): N (I - v v^T), undamped
-                for q in range(n):
-                    N[p, q] -= Nv[p] * v[q]
-        ranks[i] = r
-        free -= r
-        identity = identity and r == 0
-    for i in range(L):
-        acc = 0.0
-        for a in range(offsets[i], offsets[i + 1]):
-            d = -b[a]
-            for q in range(n):
-                d += A[a, q] * x[q]
-            acc += d * d
-        res[i] = np.sqrt(acc)
+
+
+@njit(cache=True)
+def _residual(A, b, x):  # pragma: no cover - compiled
+    acc = 0.0
+    for a in range(A.shape[0]):
+        d = -b[a]
+        for q in range(A.shape[1]):
+            d += A[a, q] * x[q]
+        acc += d * d
+    return np.sqrt(acc)
+
+
+@njit(cache=True)
+def _outcome(converged, x):  # pragma: no cover - compiled
     if not converged:
         return NOT_CONVERGED
-    for q in range(n):
+    for q in range(x.shape[0]):
         if not np.isfinite(x[q]):
             return NOT_FINITE
     return OK
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def pinv_recursion_into(
+    A, b, offsets, rtol, noise_floor, damping, work, x, ranks, res
+):  # pragma: no cover - compiled
+    """000 eq. (6)-(7) on the stacked rows ``A`` (level ``i`` in rows
+    ``offsets[i]:offsets[i+1]``) into caller-owned ``x``, ``ranks``, ``res``; returns
+    :data:`OK`, :data:`NOT_CONVERGED` (a Jacobi sweep limit) or :data:`NOT_FINITE`.
+
+    Plain loops on one flat work array (:func:`workspace_size`) owned by the caller: at these
+    sizes a BLAS call, an allocation or boxing a returned array costs more than the arithmetic.
+    """
+    n = A.shape[1]
+    _start(work, x, n)
+    identity, free, converged = True, n, True
+    for i in range(offsets.shape[0] - 1):
+        Ai, bi = A[offsets[i] : offsets[i + 1]], b[offsets[i] : offsets[i + 1]]
+        r, ok = _level(Ai, bi, x, work, identity, free, rtol, noise_floor, damping)
+        ranks[i] = r
+        free -= r
+        identity = identity and r == 0
+        converged &= ok
+    for i in range(offsets.shape[0] - 1):
+        res[i] = _residual(A[offsets[i] : offsets[i + 1]], b[offsets[i] : offsets[i + 1]], x)
+    return _outcome(converged, x)
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def pinv_levels_into(
+    As, bs, rtol, noise_floor, damping, work, x, ranks, res
+):  # pragma: no cover - compiled
+    """:func:`pinv_recursion_into` on the levels' own arrays (tuples of C-contiguous ``A_i``,
+    ``b_i``): the same loops, without stacking the levels into one matrix first."""
+    n = As[0].shape[1]
+    _start(work, x, n)
+    identity, free, converged = True, n, True
+    for i in range(len(As)):
+        r, ok = _level(As[i], bs[i], x, work, identity, free, rtol, noise_floor, damping)
+        ranks[i] = r
+        free -= r
+        identity = identity and r == 0
+        converged &= ok
+    for i in range(len(As)):
+        res[i] = _residual(As[i], bs[i], x)
+    return _outcome(converged, x)

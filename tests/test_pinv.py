@@ -167,3 +167,23 @@ def test_a_level_with_one_free_direction_left_equals_the_svd_path():
             sol, want = fast.solve(h), ref.solve(h)
             assert sol.level_ranks == want.level_ranks == (3, 3, 1 if k % 5 else 0)
             np.testing.assert_allclose(sol.x, want.x, rtol=0, atol=1e-12)
+
+
+def test_the_per_level_path_and_the_stacked_path_agree():
+    """Levels handed over as they are (C arrays) or stacked (a read-only, an F-ordered or a
+    switching task sends the hierarchy down the stacked path): the same answer bit for bit."""
+    rng = np.random.default_rng(3)
+    A1, A2, b1, b2 = rng.standard_normal((3, 7)), rng.standard_normal((6, 7)), *rng.random((2, 3))
+    b2 = rng.standard_normal(6)
+    ro = A2.copy()
+    ro.flags.writeable = False
+    r = PinvResolver()
+    base = r.solve(Hierarchy([Level([Task(A1, b1)]), Level([Task(A2, b2)])]))
+    for A2_variant in (ro, np.asfortranarray(A2)):
+        other = r.solve(Hierarchy([Level([Task(A1, b1)]), Level([Task(A2_variant, b2)])]))
+        np.testing.assert_array_equal(other.x, base.x)
+        assert other.level_ranks == base.level_ranks
+    switching = r.solve(
+        Hierarchy([Level([Task(A1, b1, switching=[1.0, 1.0, 1.0])]), Level([Task(A2, b2)])])
+    )
+    np.testing.assert_array_equal(switching.x, base.x)

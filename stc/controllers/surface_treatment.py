@@ -89,8 +89,7 @@ class SurfaceTreatment:
         self.q0 = np.asarray(params.q0)
         self.d_sigma, self.d_J = BackwardDifference(Ts), BackwardDifference(Ts)
         self.d_ref, self.dd_ref = BackwardDifference(Ts), BackwardDifference(Ts)
-        self.eye = np.eye(robot.n)  # level 3's A (000 eq. (31)), built once
-        self.eye.flags.writeable = False
+        self.eye = np.eye(robot.n)  # level 3's A (000 eq. (31)), built once, never written
         self.info: dict = {}
 
     def reset(self, m: Measurement) -> None:
