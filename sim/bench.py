@@ -31,21 +31,52 @@ def timed(fn: Callable[[int], object], count: int, repeats: int, warmup: int) ->
     """Time ``fn(i)`` for ``i`` in ``range(count)``, ``repeats`` times, after ``warmup`` calls."""
     for i in range(warmup):
         fn(i % count)
-    samples, medians = [], []
+    runs = []
     for _ in range(repeats):
         run = np.empty(count)
         for i in range(count):
             t0 = time.perf_counter_ns()
             fn(i)
             run[i] = time.perf_counter_ns() - t0
-        samples.append(run)
-        medians.append(np.median(run))
-    allv = np.concatenate(samples) / 1e3
+        runs.append(run)
+    return _stats(runs)
+
+
+def timed_interleaved(
+    fns: dict[str, Callable[[int], object]], count: int, repeats: int, warmup: int, block: int = 100
+) -> dict[str, dict]:
+    """:func:`timed` for several callables whose ratios are the figures: within each repeat,
+    blocks of ``block`` calls of every callable take turns (the order rotated per block), so
+    that a noisy period of the shared machine falls on all of them instead of on one."""
+    names = list(fns)
+    for name in names:
+        for i in range(warmup):
+            fns[name](i % count)
+    runs: dict[str, list[np.ndarray]] = {name: [] for name in names}
+    turn = 0
+    for _ in range(repeats):
+        run = {name: np.empty(count) for name in names}
+        for lo in range(0, count, block):
+            turn += 1
+            for name in names[turn % len(names) :] + names[: turn % len(names)]:
+                fn, out = fns[name], run[name]
+                for i in range(lo, min(lo + block, count)):
+                    t0 = time.perf_counter_ns()
+                    fn(i)
+                    out[i] = time.perf_counter_ns() - t0
+        for name in names:
+            runs[name].append(run[name])
+    return {name: _stats(runs[name]) for name in names}
+
+
+def _stats(runs: list[np.ndarray]) -> dict:
+    allv = np.concatenate(runs) / 1e3
     med = float(np.median(allv))
+    medians = [float(np.median(r)) / 1e3 for r in runs]
     return {
         "median_us": med,
         "p99_us": float(np.percentile(allv, 99)),
-        "spread": float((max(medians) - min(medians)) / 1e3 / med) if med > 0 else 0.0,
+        "spread": float((max(medians) - min(medians)) / med) if med > 0 else 0.0,
     }
 
 

@@ -15,7 +15,9 @@ from sim.bench import (
     sawyer_hierarchies,
     scaled_hierarchies,
     timed,
+    timed_interleaved,
 )
+from sim.bench_peers import peer_callables
 from sim.bench_targets import evaluate
 from sim.bench_ticks import PAPER_CONFIGS, paper_tick
 from solvers import make_resolver
@@ -29,32 +31,48 @@ def _say(text: str) -> None:
     sys.stderr.flush()
 
 
-def solve_cases(quick: bool, count: int, repeats: int) -> list[dict]:
-    """(a) the 000-shaped 7-DOF, 3-level solve, per resolver and backend, with each answer's
-    largest relative disagreement with the compiled pinv on the same hierarchies."""
+def solve_and_peer_cases(quick: bool, count: int, repeats: int) -> tuple[list[dict], list[dict]]:
+    """(a) the 000-shaped 7-DOF, 3-level solve per resolver and backend, with each answer's
+    largest relative disagreement with the compiled pinv on the same hierarchies, and (d) the
+    peers, all timed interleaved (:func:`sim.bench.timed_interleaved`): their ratios are the
+    figures of the benchmark issue."""
     hs = sawyer_hierarchies(count)
     reference = [make_resolver("pinv").solve(h).x for h in hs]
-    cases = []
+    fns, metas = {}, {}
     for method, backend, opts in resolver_specs(quick):
         r = make_resolver(method, backend=backend, **opts)
-        stats = timed(lambda i, r=r: r.solve(hs[i]), count, repeats, warmup=20)
+        key = label(method, backend, opts)
         pairs = zip(hs, reference, strict=True)
         rel = max(relative_disagreement(r.solve(h).x, x) for h, x in pairs)
-        cases.append({"name": "solve_000", "resolver": label(method, backend, opts),
-                      "backend": backend or "none", "n": 7, "levels": 3, **stats,
-                      "max_rel_vs_pinv": rel})  # fmt: skip
-        _say(f"  solve_000 {cases[-1]['resolver']:28s} {stats['median_us']:9.1f} us"
-             f"  (vs pinv {rel:.1e})")  # fmt: skip
-    return cases
+        fns[key] = lambda i, r=r: r.solve(hs[i])
+        metas[key] = {"name": "solve_000", "resolver": key, "backend": backend or "none",
+                      "n": 7, "levels": 3, "max_rel_vs_pinv": rel}  # fmt: skip
+    peer_keys = []
+    for meta, fn in peer_callables(get_sawyer(), count):
+        fns[meta["name"]], metas[meta["name"]] = fn, meta
+        peer_keys.append(meta["name"])
+    stats = timed_interleaved(fns, count, repeats, warmup=20)
+    cases, peers = [], []
+    for key, meta in metas.items():
+        entry = {**meta, **stats[key]}
+        (peers if key in peer_keys else cases).append(entry)
+        extra = f"  (vs pinv {meta['max_rel_vs_pinv']:.1e})" if key not in peer_keys else ""
+        _say(f"  {'peer' if key in peer_keys else 'solve_000':9s} {key:36s} "
+             f"{entry['median_us']:9.1f} us{extra}")  # fmt: skip
+    return cases, peers
 
 
 def tick_cases(quick: bool, repeats: int) -> list[dict]:
     """(b) the full control tick of each paper controller, timed inside its closed loop."""
     ticks = 100 if quick else 500
     papers = ("000",) if quick else tuple(PAPER_CONFIGS)
+    from solvers.registry import compiled_cascades
+
+    resolvers = [ResolverConfig(), ResolverConfig(method="cascade", backend="daqp")]
+    resolvers += [ResolverConfig(method="cascade", backend=b) for b in compiled_cascades()]
     cases = []
     for paper in papers:
-        for rcfg in (ResolverConfig(), ResolverConfig(method="cascade", backend="daqp")):
+        for rcfg in resolvers:
             c = paper_tick(paper, rcfg, ticks, repeats)
             cases.append(c)
             _say(f"  tick_{paper}  {c['resolver']:28s} {c['median_us']:9.1f} us "
@@ -112,50 +130,6 @@ def scaling_cases(quick: bool, repeats: int) -> tuple[list[dict], dict]:
     return cases, fits
 
 
-def peer_cases(count: int, repeats: int) -> list[dict]:
-    """(d) pink and mink IK steps on the same 7-DOF arm, and the cascade via qpsolvers."""
-    peers = []
-    robot = get_sawyer()
-    try:
-        import pink
-        from pink.tasks import FrameTask, PostureTask
-
-        cfg = pink.Configuration(robot.model, robot.data, robot.q_home.copy())
-        frame = FrameTask("tool", position_cost=1.0, orientation_cost=0.5)
-        frame.set_target(cfg.get_transform_frame_to_world("tool"))
-        posture = PostureTask(cost=1e-3)
-        posture.set_target(robot.q_home)
-        stats = timed(lambda i: pink.solve_ik(cfg, [frame, posture], 0.02, solver="daqp"),
-                      count, repeats, warmup=20)  # fmt: skip
-        peers.append({"name": "pink.solve_ik", "solver": "daqp", "n": 7, **stats})
-        _say(f"  peer      pink.solve_ik (daqp)         {stats['median_us']:9.1f} us")
-    except ImportError:
-        _say("  peer      pink not installed (pip install 'stc[bench]')")
-    try:
-        import mink
-
-        from sim.model import arm_spec
-
-        model = arm_spec(robot).compile()
-        cfg = mink.Configuration(model, robot.q_home.copy())
-        frame = mink.FrameTask("tip", "site", position_cost=1.0, orientation_cost=0.5)
-        frame.set_target_from_configuration(cfg)
-        posture = mink.PostureTask(model, cost=1e-3)
-        posture.set_target(robot.q_home)
-        stats = timed(lambda i: mink.solve_ik(cfg, [frame, posture], 0.02, solver="daqp"),
-                      count, repeats, warmup=20)  # fmt: skip
-        peers.append({"name": "mink.solve_ik", "solver": "daqp", "n": 7, **stats})
-        _say(f"  peer      mink.solve_ik (daqp)         {stats['median_us']:9.1f} us")
-    except ImportError:
-        _say("  peer      mink not installed (pip install 'stc[bench]')")
-    hs = sawyer_hierarchies(count)
-    r = make_resolver("cascade", backend="qpsolvers:daqp")
-    stats = timed(lambda i: r.solve(hs[i]), count, repeats, warmup=20)
-    peers.append({"name": "cascade via qpsolvers.solve_problem", "solver": "daqp", "n": 7, **stats})
-    _say(f"  peer      cascade via qpsolvers (daqp)  {stats['median_us']:9.1f} us")
-    return peers
-
-
 def closed_loop_speed(seconds: float) -> dict:
     """Simulated seconds per wall second of the 000 polishing run (pinv)."""
     from sim.loop import run_loop
@@ -184,7 +158,8 @@ def run_bench(out: Path, quick: bool) -> dict:
     t0 = time.time()
     count, repeats = (100, 3) if quick else (300, 5)
     _say("stc bench" + (" --quick" if quick else "") + ": timing ...")
-    cases = solve_cases(quick, count, repeats) + tick_cases(quick, repeats)
+    solve, peers = solve_and_peer_cases(quick, count, repeats)
+    cases = solve + tick_cases(quick, repeats)
     cases += compiled_tick_cases(count, repeats)
     scaling, fits = scaling_cases(quick, repeats)
     data = {
@@ -192,7 +167,7 @@ def run_bench(out: Path, quick: bool) -> dict:
         "quick": quick,
         "cases": cases + scaling,
         "scaling_exponent": fits,
-        "peers": peer_cases(count, repeats),
+        "peers": peers,
         "closed_loop": closed_loop_speed(2.0 if quick else 10.0),
     }
     data["targets"] = evaluate(data)

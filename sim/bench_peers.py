@@ -1,0 +1,58 @@
+"""(d) of `stc bench`: the peers, as callables timed beside the resolvers (interleaved).
+
+One ``pink.solve_ik`` and one ``mink.solve_ik`` step on the same 7-DOF arm (a frame task and a
+posture task, daqp underneath), and the same cascade through ``qpsolvers.solve_problem``. A peer
+that is not installed is reported, not timed (``pip install -e ".[bench]"``).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable
+
+from sim.bench import sawyer_hierarchies
+from solvers import make_resolver
+
+
+def _say(text: str) -> None:
+    sys.stderr.write(text + "\n")
+
+
+def peer_callables(robot, count: int) -> list[tuple[dict, Callable[[int], object]]]:
+    """``[(meta, fn)]``: each peer's description and a call of it taking the sample index."""
+    peers = []
+    try:
+        import pink
+        from pink.tasks import FrameTask, PostureTask
+
+        cfg = pink.Configuration(robot.model, robot.data, robot.q_home.copy())
+        frame = FrameTask("tool", position_cost=1.0, orientation_cost=0.5)
+        frame.set_target(cfg.get_transform_frame_to_world("tool"))
+        posture = PostureTask(cost=1e-3)
+        posture.set_target(robot.q_home)
+        tasks = [frame, posture]
+        peers.append(({"name": "pink.solve_ik", "solver": "daqp", "n": robot.n},
+                      lambda i: pink.solve_ik(cfg, tasks, 0.02, solver="daqp")))  # fmt: skip
+    except ImportError:
+        _say("  peer      pink not installed (pip install 'stc[bench]')")
+    try:
+        import mink
+
+        from sim.model import arm_spec
+
+        model = arm_spec(robot).compile()
+        mcfg = mink.Configuration(model, robot.q_home.copy())
+        mframe = mink.FrameTask("tip", "site", position_cost=1.0, orientation_cost=0.5)
+        mframe.set_target_from_configuration(mcfg)
+        mposture = mink.PostureTask(model, cost=1e-3)
+        mposture.set_target(robot.q_home)
+        mtasks = [mframe, mposture]
+        peers.append(({"name": "mink.solve_ik", "solver": "daqp", "n": robot.n},
+                      lambda i: mink.solve_ik(mcfg, mtasks, 0.02, solver="daqp")))  # fmt: skip
+    except ImportError:
+        _say("  peer      mink not installed (pip install 'stc[bench]')")
+    hs = sawyer_hierarchies(count)
+    r = make_resolver("cascade", backend="qpsolvers:daqp")
+    peers.append(({"name": "cascade via qpsolvers.solve_problem", "solver": "daqp", "n": 7},
+                  lambda i: r.solve(hs[i])))  # fmt: skip
+    return peers
