@@ -54,15 +54,24 @@ def plot_bench(out: Path, data: dict) -> str:
 
 
 def _plot_ticks(ax, ticks: list[dict]) -> None:
-    """Median tick per paper and resolver, the solve's share (same ticks) stacked under it."""
+    """Median tick per paper and resolver, the solve's share (same ticks) stacked under it; the
+    compiled and same-measurement 000 ticks (no separate solve) as whole bars. Each bar is
+    labelled with its median (and tick / solve)."""
     labels = [f"{c['name']} {c['resolver']}" for c in ticks]
-    solve = [c.get("solve_median_us", 0.0) if c["resolver"] != "compiled:c" else c["median_us"]
-             for c in ticks]  # fmt: skip
-    rest = [max(c["median_us"] - s, 0.0) for c, s in zip(ticks, solve, strict=True)]
+    solve = [c.get("solve_median_us", 0.0) for c in ticks]
+    whole = [c["median_us"] if "solve_median_us" not in c else 0.0 for c in ticks]
+    rest = [max(c["median_us"] - s, 0.0) if "solve_median_us" in c else 0.0
+            for c, s in zip(ticks, solve, strict=True)]  # fmt: skip
     y = range(len(ticks))
     ax.barh(y, solve, color="C0", label="solve")
     ax.barh(y, rest, left=solve, color="C1", label="rest of the tick")
+    ax.barh(y, whole, color="C2", label="whole tick (compiled / same measurements)")
+    for k, c in enumerate(ticks):
+        text = f" {c['median_us']:.1f} us"
+        if "tick_over_solve" in c:
+            text += f" (x{c['tick_over_solve']:.1f})"
+        ax.text(c["median_us"], k, text, va="center", fontsize=6)
     ax.set_yticks(list(y), labels, fontsize=6)
-    ax.set_xlabel("control tick in its closed loop [us] (median)")
-    ax.legend(fontsize=7)
+    ax.set_xlabel("control tick [us] (median; paper ticks inside their closed loop)")
+    ax.legend(fontsize=6, loc="lower right")
     ax.invert_yaxis()
