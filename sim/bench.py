@@ -39,7 +39,7 @@ def timed(fn: Callable[[int], object], count: int, repeats: int, warmup: int) ->
             fn(i)
             run[i] = time.perf_counter_ns() - t0
         runs.append(run)
-    return _stats(runs)
+    return summarize(runs)
 
 
 def timed_interleaved(
@@ -66,10 +66,11 @@ def timed_interleaved(
                     out[i] = time.perf_counter_ns() - t0
         for name in names:
             runs[name].append(run[name])
-    return {name: _stats(runs[name]) for name in names}
+    return {name: summarize(runs[name]) for name in names}
 
 
-def _stats(runs: list[np.ndarray]) -> dict:
+def summarize(runs: list[np.ndarray]) -> dict:
+    """Median, p99 (us) over all calls, spread and best of the per-repeat medians (ns in)."""
     allv = np.concatenate(runs) / 1e3
     med = float(np.median(allv))
     medians = [float(np.median(r)) / 1e3 for r in runs]
@@ -77,6 +78,8 @@ def _stats(runs: list[np.ndarray]) -> dict:
         "median_us": med,
         "p99_us": float(np.percentile(allv, 99)),
         "spread": float((max(medians) - min(medians)) / med) if med > 0 else 0.0,
+        # the quietest repeat's median: what the code costs when the shared machine lets it
+        "best_repeat_us": float(min(medians)),
     }
 
 

@@ -61,6 +61,7 @@ def tick_stats(step_ns: list[int], solve_us: list[float], repeats: int, warmup: 
         "median_us": med,
         "p99_us": float(np.percentile(tick, 99)),
         "spread": float((max(chunks) - min(chunks)) / med) if med > 0 else 0.0,
+        "best_repeat_us": float(min(chunks)),
         "solve_median_us": solve_med,
         "tick_over_solve": med / solve_med if solve_med > 0 else float("nan"),
         "ticks": int(tick.size),

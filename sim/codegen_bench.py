@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.bench import timed
+from sim.bench import summarize, timed  # summarize: the one definition of the figures
 from solvers import make_resolver
 from stc.codegen.compiled_tick import CompiledTick000
 from stc.controllers.surface_treatment import SurfaceTreatment, SurfaceTreatmentParams
@@ -39,18 +39,6 @@ def tick_measurements(robot, count: int, seed: int = 3) -> list[Measurement]:
         )
         for i in range(count)
     ]
-
-
-def _stats(runs: list[np.ndarray]) -> dict:
-    """The statistics of ``sim.bench.timed`` from per-call times in ns, one array per repeat."""
-    allv = np.concatenate(runs) / 1e3
-    med = float(np.median(allv))
-    medians = [float(np.median(r)) / 1e3 for r in runs]
-    return {
-        "median_us": med,
-        "p99_us": float(np.percentile(allv, 99)),
-        "spread": float((max(medians) - min(medians)) / med) if med > 0 else 0.0,
-    }
 
 
 def _recorded_plans(ct: CompiledTick000, ms: list[Measurement]) -> list[tuple]:
@@ -90,7 +78,7 @@ def bench_compiled_tick(count: int = 200, repeats: int = 5, cache_dir=None) -> d
 
     plans = _recorded_plans(ct, ms)
     ct.compiled.time_calls(plans, count)  # warm-up
-    c_side = _stats([ct.compiled.time_calls(plans, count) for _ in range(repeats)])
+    c_side = summarize([ct.compiled.time_calls(plans, count) for _ in range(repeats)])
     return {
         "name": "tick_000_compiled",
         "n": robot.n,

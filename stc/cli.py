@@ -108,14 +108,19 @@ def cmd_bench(args) -> int:
 
     out = _out_dir(args.out)
     data = run_bench(out, quick=args.quick)
-    print(f"{'case':10s} {'resolver':28s} {'n':>3s} {'lv':>3s} {'median_us':>10s} {'p99_us':>9s}")
+    nan = float("nan")
+    head = f"{'case':10s} {'resolver':28s} {'n':>3s} {'lv':>3s} {'median_us':>10s} {'p99_us':>9s}"
+    print(head + f" {'best_rep':>9s}")  # best_rep: the quietest repeat's median
     for c in data["cases"]:
         print(
             f"{c['name']:10s} {c['resolver']:28s} {c['n']:3d} {c['levels']:3d} "
-            f"{c['median_us']:10.1f} {c['p99_us']:9.1f}"
+            f"{c['median_us']:10.1f} {c['p99_us']:9.1f} {c.get('best_repeat_us', nan):9.1f}"
         )
     for p in data["peers"]:
-        print(f"{'peer':10s} {p['name']:36s} {p['median_us']:10.1f} {p['p99_us']:9.1f}")
+        print(
+            f"{'peer':10s} {p['name']:36s} {p['median_us']:10.1f} {p['p99_us']:9.1f} "
+            f"{p.get('best_repeat_us', nan):9.1f}"
+        )
     from sim.bench_targets import table
 
     print(table(data["targets"]))
