@@ -150,13 +150,8 @@ def _cascade(A, b, offsets, F, qi, I, rtol, tol):  # pragma: no cover - compiled
         cur = 1 - cur
     x = xs[cur]
     for i in range(L):
-        acc = 0.0
-        for a in range(offsets[i], offsets[i + 1]):
-            t = -b[a]
-            for k in range(n):
-                t += A[a, k] * x[k]
-            acc += t * t
-        out[8 + i] = np.sqrt(acc)
+        lo, hi = offsets[i], offsets[i + 1]
+        out[8 + i] = pinv_kernel._residual(A[lo:hi], b[lo:hi], x)
     info[CODE], info[CUR], info[ACC], info[ITERS] = OK, cur, worst, iters
 
 

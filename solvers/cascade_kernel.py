@@ -5,8 +5,8 @@ above leave free (000 eq. (7)), :func:`_level` forms ``M = A_i N_{i-1}`` and rot
 the one-sided Jacobi of :mod:`solvers.pinv_kernel` (``R M = W``, rows of ``W`` orthogonal;
 ``s`` = row norms, ``V^T`` = normalised rows, ``U = R^T``). It keeps the directions with
 ``s > max(rtol s_max, NOISE_FLOOR ||A_i||)``, the rule of :func:`solvers.linalg.threshold`, on
-the very matrices the compiled pinv recursion builds (same loops, same order, compiled with
-pinv's own ``FASTMATH`` flags), so that both resolvers take the same rank decisions (one
+the very matrices the compiled pinv recursion builds (it calls pinv's own
+:func:`solvers.pinv_kernel._decompose`), so that both resolvers take the same rank decisions (one
 exception: when a single free direction is left, pinv takes its one singular value
 ``||A_i z||`` without rotations, :func:`solvers.pinv_kernel._one_direction`; the decision -- keep
 it above the noise floor -- can then differ only within rounding of that floor). The level's
@@ -38,7 +38,7 @@ from numba import njit
 
 from solvers import pinv_kernel
 from solvers.numba_deps import track
-from solvers.pinv_kernel import FASTMATH, _jacobi_rows
+from solvers.pinv_kernel import FASTMATH, _decompose, _residual
 from solvers.qp import kkt
 from solvers.qp.kkt import kkt_equality
 
@@ -67,34 +67,10 @@ def _level(A, b, lo, fresh, x, mats, R, vecs, C, d, A_all, b_all, rtol, nf):  # 
     R = R[:mi, :mi]
     s = vecs[0, :mi]
     e = vecs[1, :mi]
-    scale = 0.0
-    for a in range(mi):  # M = A_i N_{i-1}, e = b_i - A_i x_{i-1}, as pinv_recursion forms them
-        acc_e = b[a]
-        for q in range(n):
-            aq = A[a, q]
-            scale += aq * aq
-            acc_e -= aq * x[q]
-        e[a] = acc_e
-        if fresh:
-            for q in range(n):
-                M[a, q] = A[a, q]
-            continue
-        for q in range(n):
-            acc = 0.0
-            for p in range(n):
-                acc += A[a, p] * N[p, q]
-            M[a, q] = acc
-    converged = _jacobi_rows(M, R, W, s)
-    s_max = 0.0
-    for k in range(mi):
-        acc = 0.0
-        for q in range(n):
-            acc += W[k, q] * W[k, q]
-        s[k] = np.sqrt(acc)  # singular values
-        s_max = max(s_max, s[k])
-    if s_max <= 0.0:
+    # pinv's own loops for the rank decision (its rotations' scratch is s, overwritten after)
+    thr, converged = _decompose(A, b, x, N, fresh, M, W, R, e, s, s, rtol, nf)
+    if thr < 0.0:
         return 0, converged
-    thr = max(rtol * s_max, nf * np.sqrt(scale))  # 000 section 7 + noise floor
     mats[1, :n] = N  # N_{i-1}, for the lift of this level's answer
     Nv = M[0]  # M is spent: its first row holds N v
     v = vecs[2, :n]
@@ -167,16 +143,9 @@ def finish(A, b, offsets, x, x_new, mats, P, q, Cp, dp, dx, y, wd):  # pragma: n
         finite, eq, dual = _measure_and_lift(x, x_new, mats, P, q, Cp, dp, dx, y, wd)
         xs = x_new
     L = offsets.shape[0] - 1
-    n = A.shape[1]
     res = np.zeros(L)
     for i in range(L):
-        acc = 0.0
-        for a in range(offsets[i], offsets[i + 1]):
-            t = -b[a]
-            for k in range(n):
-                t += A[a, k] * xs[k]
-            acc += t * t
-        res[i] = np.sqrt(acc)
+        res[i] = _residual(A[offsets[i] : offsets[i + 1]], b[offsets[i] : offsets[i + 1]], xs)
     return xs.copy(), res, finite, eq, dual
 
 

@@ -147,23 +147,17 @@ def _one_direction(A, b, x, N, z, rtol, noise_floor, damping):  # pragma: no cov
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _level(A, b, x, work, identity, free, rtol, noise_floor, damping):  # pragma: no cover
-    """One level of 000 eq. (6)-(7) on its rows ``A, b``: ``x`` and ``N`` (in ``work``) updated
-    in place; returns ``(rank, converged)``.
+def _decompose(A, b, x, N, identity, M, W, R, e, s, d, rtol, noise_floor):  # pragma: no cover
+    """The level's rank decision: ``M = A_i N_{i-1}``, ``e = b_i - A_i x_{i-1}``, rows rotated
+    (``R M = W``), singular values ``s`` (row norms of ``W``); returns ``(threshold,
+    converged)``, the threshold ``-1`` when every singular value is 0.
 
-    Exact shortcuts: the first level with rows sees ``N = I`` (``identity``: no product); a
-    level that finds no free space left (``free == 0``) has rank 0 without an SVD (its ``A N``
-    is rounding noise, which the noise floor would drop anyway); with one free direction left,
-    :func:`_one_direction`.
+    Kept: ``s > max(rtol s_max, noise_floor ||A_i||)`` (000 section 7 + the noise floor of
+    solvers.linalg). The cascade's level kernel calls this too, so that both resolvers take
+    their rank decisions in the same loops. ``identity``: ``N = I`` exactly (no product). ``d``
+    is the rotations' scratch (it may be ``s``).
     """
     mi, n = A.shape
-    if mi == 0 or free == 0:
-        return 0, True
-    N, M, W, R, e, s, dnorm, v, Nv = _views(work, n, mi)
-    if free == 1 and not identity:
-        # one free direction z: N = z z^T and A_i N = (A_i z) z^T, whose only singular
-        # value is ||A_i z||; no SVD of an m x n matrix for what a 7-DOF arm's self-motion is
-        return _one_direction(A, b, x, N, v, rtol, noise_floor, damping), True
     scale = 0.0
     for a in range(mi):  # M = A_i N_{i-1}, e = b_i - A_i x_{i-1}
         acc_e = b[a]
@@ -181,7 +175,7 @@ def _level(A, b, x, work, identity, free, rtol, noise_floor, damping):  # pragma
             for p in range(n):
                 acc += A[a, p] * N[p, q]
             M[a, q] = acc
-    converged = _jacobi_rows(M, R, W, dnorm)
+    converged = _jacobi_rows(M, R, W, d)
     s_max = 0.0
     for k in range(mi):
         acc = 0.0
@@ -190,8 +184,31 @@ def _level(A, b, x, work, identity, free, rtol, noise_floor, damping):  # pragma
         s[k] = np.sqrt(acc)
         s_max = max(s_max, s[k])
     if s_max <= 0.0:
+        return -1.0, converged
+    return max(rtol * s_max, noise_floor * np.sqrt(scale)), converged  # 000 section 7 + floor
+
+
+@njit(cache=True, fastmath=FASTMATH)
+def _level(A, b, x, work, identity, free, rtol, noise_floor, damping):  # pragma: no cover
+    """One level of 000 eq. (6)-(7) on its rows ``A, b``: ``x`` and ``N`` (in ``work``) updated
+    in place; returns ``(rank, converged)``.
+
+    Exact shortcuts: the first level with rows sees ``N = I`` (``identity``: no product); a
+    level that finds no free space left (``free == 0``) has rank 0 without an SVD (its ``A N``
+    is rounding noise, which the noise floor would drop anyway); with one free direction left,
+    :func:`_one_direction`.
+    """
+    mi, n = A.shape
+    if mi == 0 or free == 0:
+        return 0, True
+    N, M, W, R, e, s, dnorm, v, Nv = _views(work, n, mi)
+    if free == 1 and not identity:
+        # one free direction z: N = z z^T and A_i N = (A_i z) z^T, whose only singular
+        # value is ||A_i z||; no SVD of an m x n matrix for what a 7-DOF arm's self-motion is
+        return _one_direction(A, b, x, N, v, rtol, noise_floor, damping), True
+    thr, converged = _decompose(A, b, x, N, identity, M, W, R, e, s, dnorm, rtol, noise_floor)
+    if thr < 0.0:
         return 0, converged
-    thr = max(rtol * s_max, noise_floor * np.sqrt(scale))  # 000 section 7 + noise floor
     r = 0
     for k in range(mi):
         if s[k] <= thr:
