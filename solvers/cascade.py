@@ -39,6 +39,7 @@ import numpy as np
 
 from solvers.cascade_projector import ProjectorCascade
 from solvers.linalg import truncated_svd
+from solvers.pinv_kernel import level_scale, unit_scale
 from solvers.qp import make_backend
 from solvers.qp.base import QPProblem, check
 from stc.errors import ConfigError
@@ -98,9 +99,13 @@ class CascadeResolver:
         for i, level in enumerate(hierarchy.levels):
             if self.qp_native:
                 A, b, G, h = level.split()
+                G, h = _unit_rows(G, h)  # a hard row's feasible set ignores its row's scale
                 G_all, h_all = np.vstack([G_all, G]), np.concatenate([h_all, h])
             else:
                 A, b = level.stacked()
+            cs = level_scale(A)  # a power of two where the squares would over- or underflow
+            if cs != 1.0:
+                A, b = A * cs, b * cs
             svd = truncated_svd(A @ Z, self.rtol, np.linalg.norm(A), full=True)
             ranks.append(svd.rank)
             if svd.rank == 0 and not (self.qp_native and G_all.shape[0]):
@@ -115,7 +120,8 @@ class CascadeResolver:
             iters += result.iterations or 0
             x = lift(result.x)
             if self.form == "frozen" and svd.rank:
-                C = svd.U.T @ A  # 'A_j x = A_j x_j*' compressed by the rank decision
+                # 'A_j x = A_j x_j*' compressed by the rank decision, its rows at unit scale
+                C = svd.U.T @ A * unit_scale(svd.s[0])
                 frozen_C.append(C)
                 frozen_d.append(C @ x)
             Z = Z @ svd.Vt_null.T
@@ -130,30 +136,53 @@ class CascadeResolver:
         )
 
     def _level_problem(self, A, b, x, Z, svd, frozen_C, frozen_d, G_all, h_all):
-        """The level's QP and the map from its variables back to ``x``."""
+        """The level's QP, equilibrated, and the map from its variables back to ``x``.
+
+        Every QP is handed to the backend at order 1 (a backend's tolerances are absolute): the
+        level's rows by one power-of-two factor (their largest singular value ``s_0``: one factor
+        per level keeps the optimal set), its variable by another (``alpha``, the answer's
+        expected size), so that the scaled problem is the same problem to the last bit and
+        :func:`solvers.qp.base.check` judges it relative to the level's own scale.
+        """
         k = Z.shape[1]
         r = b - A @ x
+        row = unit_scale(svd.s[0]) if svd.rank else 1.0
         if self.qp_native:
             # min ||M_r z - r||^2 + w ||V_null^T z||^2  s.t.  G (x + Z z) <= h, with M_r the
             # level's rows truncated by the same rank decision: without an active inequality
             # the answer is the equality cascade's (the pinv step), and the directions the level
             # leaves free are weighted like its weakest kept one (P stays well conditioned;
             # a plain ridge on every direction biased the kept ones and tripped OSQP's
-            # infeasibility test)
+            # infeasibility test).
             Vr, s = svd.Vt.T, svd.s
             w = (self.rtol * s[0]) ** 2 if svd.rank else 1.0
             P = (Vr * s**2) @ Vr.T + w * (svd.Vt_null.T @ svd.Vt_null)
             q = -Vr @ (s * (svd.U.T @ r))
-            problem = QPProblem(P, q, *_no_rows(k), G_all @ Z, h_all - G_all @ x)
-            return problem, lambda z: x + Z @ z
+            # the objective divided by the geometric mean of P's extreme eigenvalues (its
+            # minimiser is kept), so that they straddle 1: divided by s_0^2, a weight
+            # w = (rtol s_0)^2 fell under OSQP's and PIQP's absolute dual-infeasibility tests;
+            # divided by w, a well-conditioned P went to ~1e2 and stalled OSQP
+            lam_min = min(s[-1] ** 2, w if svd.Vt_null.shape[0] else np.inf) if svd.rank else w
+            lam_max = s[0] ** 2 if svd.rank else w
+            obj = unit_scale(np.sqrt(lam_max * lam_min)) if lam_min > 0 else 1.0
+            P, q = P * obj, q * obj
+            var = unit_scale(np.abs(q).max()) if k else 1.0  # z = u / var, |u| ~ 1
+            G, h = _unit_rows(G_all @ Z / var, h_all - G_all @ x)
+            problem = QPProblem(P, q * var, *_no_rows(k), G, h)
+            return problem, lambda u: x + Z @ (np.asarray(u) / var)
         if self.form == "reduced":
-            C = svd.U.T @ (A @ Z)
-            problem = QPProblem(np.eye(k), np.zeros(k), C, svd.U.T @ r, *_no_rows(k))
-            return problem, lambda z: x + Z @ z
+            C = svd.U.T @ (A @ Z) * row
+            d = svd.U.T @ r * row
+            var = unit_scale(np.abs(d).max())
+            problem = QPProblem(np.eye(k), np.zeros(k), C, d * var, *_no_rows(k))
+            return problem, lambda u: x + Z @ (np.asarray(u) / var)
         n = A.shape[1]
-        C = np.vstack([*frozen_C, svd.U.T @ A])
-        d = np.concatenate([*frozen_d, svd.U.T @ b])  # the level's optimal residual, compressed
-        return QPProblem(np.eye(n), np.zeros(n), C, d, *_no_rows(n)), lambda y: y
+        C = np.vstack([*frozen_C, svd.U.T @ A * row])
+        # the level's optimal residual, compressed; every block at unit row scale
+        d = np.concatenate([*frozen_d, svd.U.T @ b * row])
+        var = unit_scale(np.abs(d).max())
+        problem = QPProblem(np.eye(n), np.zeros(n), C, d * var, *_no_rows(n))
+        return problem, lambda u: np.asarray(u) / var
 
     def _failure(self, hierarchy, x, level, reason, result, ranks, t0) -> Solution:
         """Keep the higher levels' answer when a lower level fails; NaN when nothing is kept."""
@@ -183,3 +212,12 @@ class CascadeResolver:
 
 def _no_rows(k: int) -> tuple[np.ndarray, np.ndarray]:
     return np.zeros((0, k)), np.zeros(0)
+
+
+def _unit_rows(G: np.ndarray, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``G x <= h`` with each row scaled by the power of two that brings its norm to order 1:
+    the same feasible set, and a backend's absolute feasibility tolerance becomes relative."""
+    if not G.shape[0]:
+        return G, h
+    c = np.array([unit_scale(v) for v in np.abs(G).max(axis=1)])
+    return G * c[:, None], h * c

@@ -96,8 +96,8 @@ def _cascade(A, b, offsets, F, qi, I, rtol, tol):  # pragma: no cover - compiled
         if free == 0:  # the ranks above add up to n: rank 0 without a call, pinv's rule
             continue
         x = xs[cur]  # rank decision, QP rows C, d and N_i: 000 eq. (7), as the projector
-        r, converged = _level(A[lo:hi], b[lo:hi], lo, free == n, x, mats, R, vecs, C, d, A, b,
-                              rtol, NOISE_FLOOR)  # fmt: skip
+        r, converged, alpha = _level(A[lo:hi], b[lo:hi], lo, free == n, x, mats, R, vecs, C, d,
+                                     A, b, rtol, NOISE_FLOOR)  # fmt: skip
         if not converged or r > n:  # r > n: only with NaN rows (daqp's buffers hold n rows)
             info[CODE], info[LEVEL] = NOT_CONVERGED, i
             return
@@ -134,7 +134,7 @@ def _cascade(A, b, offsets, F, qi, I, rtol, tol):  # pragma: no cover - compiled
             return
         # the answer measured (base.accuracy_of) and lifted into xs[1 - cur]
         finite, eq, dual = _measure_and_lift(x, xs[1 - cur], mats, P, q, C[:r], d[:r], dx,
-                                             lam[:r], True)  # fmt: skip
+                                             lam[:r], True, alpha)  # fmt: skip
         info[EQ], info[DUALRES] = eq, dual
         if not finite:
             info[CODE] = NOT_FINITE

@@ -15,6 +15,9 @@ QP data is then
     C = U_r^T A_i N_{i-1} = W_r,      d = U_r^T (b_i - A_i x_{i-1}) = R_r e
 
 and ``N_i = N_{i-1} (I - v v^T)`` for each kept ``v = W_k / s_k`` (000 eq. (7)), in place.
+``C`` and ``d`` are then equilibrated (:func:`_equilibrate`: one power-of-two factor for the
+level's rows, one for its variable), so that every backend sees a QP of order 1 whatever the
+level's magnitude; the lift multiplies the answer back.
 
 One compiled call per level (:func:`step`) also takes the previous level's QP answer: it measures
 it with :func:`solvers.qp.kkt.kkt_equality` (``base.check``'s metric; the verdict stays with
@@ -38,16 +41,18 @@ from numba import njit
 
 from solvers import pinv_kernel
 from solvers.numba_deps import track
-from solvers.pinv_kernel import FASTMATH, _decompose, _residual
+from solvers.pinv_kernel import FASTMATH, _decompose, _residual, level_scale, unit_scale
 from solvers.qp import kkt
 from solvers.qp.kkt import kkt_equality
 
 
 @njit(cache=True, fastmath=FASTMATH)
 def _level(A, b, lo, fresh, x, mats, R, vecs, C, d, A_all, b_all, rtol, nf):  # pragma: no cover
-    """Level rows ``A, b``: fill ``C[:r], d[:r]`` and shrink ``N``; ``(r, converged)``.
+    """Level rows ``A, b``: fill ``C[:r], d[:r]`` and shrink ``N``; ``(r, converged, alpha)``.
 
-    The rows are also copied to ``A_all[lo:], b_all[lo:]`` (for the residuals). ``fresh``: no
+    The QP rows are equilibrated (:func:`_equilibrate`): the level's QP is posed in ``u`` with
+    ``dx = alpha u``. The rows are also copied to ``A_all[lo:], b_all[lo:]`` (for the
+    residuals). ``fresh``: no
     level above kept a direction, so ``x = 0`` and ``N = I`` (000 eq. (6)-(7)) and ``M = A``
     (pinv's exact shortcut). ``nf`` is the noise floor.
     """
@@ -61,16 +66,17 @@ def _level(A, b, lo, fresh, x, mats, R, vecs, C, d, A_all, b_all, rtol, nf):  # 
     A_all[lo : lo + mi] = A
     b_all[lo : lo + mi] = b
     if mi == 0:
-        return 0, True
+        return 0, True, 1.0
     M = mats[2, :mi]
     W = mats[3, :mi]
     R = R[:mi, :mi]
     s = vecs[0, :mi]
     e = vecs[1, :mi]
     # pinv's own loops for the rank decision (its rotations' scratch is s, overwritten after)
-    thr, converged = _decompose(A, b, x, N, fresh, M, W, R, e, s, s, rtol, nf)
+    cs = level_scale(A)  # 1.0 unless the squares of the rotations would over- or underflow
+    thr, converged = _decompose(A, b, cs, x, N, fresh, M, W, R, e, s, s, rtol, nf)
     if thr < 0.0:
-        return 0, converged
+        return 0, converged, 1.0
     mats[1, :n] = N  # N_{i-1}, for the lift of this level's answer
     Nv = M[0]  # M is spent: its first row holds N v
     v = vecs[2, :n]
@@ -94,53 +100,85 @@ def _level(A, b, lo, fresh, x, mats, R, vecs, C, d, A_all, b_all, rtol, nf):  # 
         for p in range(n):
             for q in range(n):
                 N[p, q] -= Nv[p] * v[q]
-    return r, converged
+    return r, converged, _equilibrate(C, d, s, thr, r)
 
 
 @njit(cache=True)
-def _measure_and_lift(x, x_new, mats, P, q, C, d, dx, y, with_dual):  # pragma: no cover - compiled
-    """``(finite, eq, dual)`` of the answer ``dx`` of ``min 1/2 dx^T P dx + q^T dx, C dx = d``,
-    and ``x_new = x + N_{i-1} dx`` (the level's step mapped into the space left free above)."""
+def _equilibrate(C, d, s, thr, r):  # pragma: no cover - compiled
+    """Scale the level's QP ``C dx = d`` (rank ``r``) to unit size; returns ``alpha``.
+
+    A backend's tolerances are absolute: a level of magnitude 1e-8 beside one of magnitude 1
+    fails, or is "solved" with any small ``dx`` meeting ``|C dx - d| <= tol``. The rows are
+    divided by one factor (their largest norm ``s_max``: one factor for the whole level, so the
+    optimal set is unchanged) and the variable by ``alpha ~ |d| / s_max`` (``dx = alpha u``; the
+    minimum-norm point scales with it): the backend sees ``C`` and ``d`` of order 1 whatever the
+    level's scale, and :func:`solvers.qp.base.check`'s residuals become relative to it. Both
+    factors are powers of two, so the scaled QP is the same problem to the last bit.
+    """
+    s_max = 0.0
+    for k in range(s.shape[0]):
+        if s[k] > thr and s[k] > s_max:
+            s_max = s[k]
+    if r == 0:
+        return 1.0
+    row = unit_scale(s_max)
+    d_max = 0.0
+    for k in range(r):
+        d_max = max(d_max, abs(d[k] * row))
+    var = unit_scale(d_max)  # d = 0: the answer is dx = 0 at any scale
+    for k in range(r):
+        for q in range(C.shape[1]):
+            C[k, q] *= row
+        d[k] *= row * var
+    return 1.0 / var
+
+
+@njit(cache=True)
+def _measure_and_lift(x, x_new, mats, P, q, C, d, u, y, with_dual, alpha):  # pragma: no cover
+    """``(finite, eq, dual)`` of the answer ``u`` of ``min 1/2 u^T P u + q^T u, C u = d`` (the
+    level's equilibrated QP), and ``x_new = x + N_{i-1} alpha u`` (the level's step ``dx =
+    alpha u`` mapped into the space left free above)."""
     # the caller has checked the shapes (cascade_projector._answer): the loops index unchecked
-    _, finite, eq, dual = kkt_equality(P, q, C, d, dx, y, with_dual)
+    _, finite, eq, dual = kkt_equality(P, q, C, d, u, y, with_dual)
     n = x.shape[0]
     for p in range(n):
         acc = 0.0
         for k in range(n):
-            acc += mats[1, p, k] * dx[k]
-        x_new[p] = x[p] + acc
+            acc += mats[1, p, k] * u[k]
+        x_new[p] = x[p] + alpha * acc
     return finite, eq, dual
 
 
 @njit(cache=True)
 def step(
-    A, b, lo, fresh, x, x_new, mats, R, vecs, C, d, A_all, b_all, rtol, nf, P, q, Cp, dp, dx, y, wd
+    A, b, lo, fresh, x, xn, mats, R, vecs, C, d, A_all, b_all, rtol, nf, P, q, Cp, dp, dx, y, wd, a
 ):  # pragma: no cover - compiled
-    """Measure and lift the pending answer ``dx`` (its QP is ``P, q, Cp, dp``; none if ``dx`` is
-    empty; ``wd``: with multipliers ``y``), then build the level ``A, b`` (rows ``lo:`` of the
-    stacked levels) from the lifted ``x`` (:func:`_level`).
+    """Measure and lift the pending answer ``dx`` (its QP is ``P, q, Cp, dp``, its variable scale
+    ``a``; none if ``dx`` is empty; ``wd``: with multipliers ``y``), then build the level
+    ``A, b`` (rows ``lo:`` of the stacked levels) from the lifted ``x``, in ``xn``
+    (:func:`_level`).
 
-    Returns ``(r, converged, finite, eq, dual)``; the last three describe the pending answer
-    (``True, 0, NaN`` without one).
+    Returns ``(r, converged, alpha_new, finite, eq, dual)``; ``alpha_new`` is the new level's
+    variable scale, the last three describe the pending answer (``True, 0, NaN`` without one).
     """
     finite, eq, dual = True, 0.0, np.nan
     xs = x
     if dx.shape[0]:
-        finite, eq, dual = _measure_and_lift(x, x_new, mats, P, q, Cp, dp, dx, y, wd)
-        xs = x_new
-    r, converged = _level(A, b, lo, fresh, xs, mats, R, vecs, C, d, A_all, b_all, rtol, nf)
-    return r, converged, finite, eq, dual
+        finite, eq, dual = _measure_and_lift(x, xn, mats, P, q, Cp, dp, dx, y, wd, a)
+        xs = xn
+    r, converged, a = _level(A, b, lo, fresh, xs, mats, R, vecs, C, d, A_all, b_all, rtol, nf)
+    return r, converged, a, finite, eq, dual
 
 
 @njit(cache=True)
-def finish(A, b, offsets, x, x_new, mats, P, q, Cp, dp, dx, y, wd):  # pragma: no cover - compiled
+def finish(A, b, offsets, x, x_new, mats, P, q, Cp, dp, dx, y, wd, alpha):  # pragma: no cover
     """Measure and lift the pending answer as :func:`step` does; then ``||A_i x - b_i||`` of
     every level (rows between ``offsets``). Returns ``(x, residuals, finite, eq, dual)`` with
     ``x`` a fresh array."""
     finite, eq, dual = True, 0.0, np.nan
     xs = x
     if dx.shape[0]:
-        finite, eq, dual = _measure_and_lift(x, x_new, mats, P, q, Cp, dp, dx, y, wd)
+        finite, eq, dual = _measure_and_lift(x, x_new, mats, P, q, Cp, dp, dx, y, wd, alpha)
         xs = x_new
     L = offsets.shape[0] - 1
     res = np.zeros(L)
@@ -150,4 +188,4 @@ def finish(A, b, offsets, x, x_new, mats, P, q, Cp, dp, dx, y, wd):  # pragma: n
 
 
 # pinv's rotations and check's metric are compiled into these: recompile when they change
-track((_level, _measure_and_lift, step, finish), pinv_kernel, kkt)
+track((_level, _equilibrate, _measure_and_lift, step, finish), pinv_kernel, kkt)

@@ -20,7 +20,10 @@ next compiled call (``base.accuracy_of``'s metric, :mod:`solvers.qp.kkt`) and ju
 :func:`solvers.qp.base.judge` against the resolver's accuracy, as :func:`base.check` judges; a
 rejected answer leaves ``x`` as the levels above made it. The data sent is the same objects every
 tick for a given shape: ``P = I`` and ``q = 0`` read-only (a backend may skip re-sending them),
-``A``, ``b`` views of the level's own preallocated buffers.
+``A``, ``b`` views of the level's own preallocated buffers. ``A`` and ``b`` are the level's
+rows equilibrated to order 1 (:func:`solvers.cascade_kernel._equilibrate`; the answer ``u`` is
+lifted as ``dx = alpha u``), so that a backend's absolute tolerances, and the acceptance test,
+are relative to the level's own scale.
 """
 
 from __future__ import annotations
@@ -59,8 +62,8 @@ class _Buffers:
         self.x, self.x_new = np.zeros(n), np.zeros(n)
         self.C = [np.zeros((m, n)) for m in rows]  # each level's QP rows, its own buffer
         self.d = [np.zeros(m) for m in rows]
-        # the compiled calls' arguments for "no pending answer": (Cp, dp, dx, y, with_dual)
-        self.no_answer = (np.zeros((0, n)), _NONE, _NONE, _NONE, False)
+        # the compiled calls' arguments for "no pending answer": (Cp, dp, dx, y, with_dual, alpha)
+        self.no_answer = (np.zeros((0, n)), _NONE, _NONE, _NONE, False, 1.0)
         self.P = _frozen(np.eye(n))
         self.q = _frozen(np.zeros(n))
         self.G = _frozen(np.zeros((0, n)))
@@ -139,7 +142,7 @@ class ProjectorCascade:
                 ranks.append(0)
                 continue
             C, d = buf.C[i], buf.d[i]
-            r, converged, *measure = step(
+            r, converged, alpha, *measure = step(
                 A, b, lo, free == hierarchy.n, x, x_new, mats, R, vecs, C, d, A_all, b_all,
                 rtol, NOISE_FLOOR, P, q, *answer_args,
             )  # fmt: skip
@@ -162,7 +165,7 @@ class ProjectorCascade:
                 return owner._failure(hierarchy, x.copy(), i, answer, result, ranks, t0)
             dx, y = answer
             pending = (i, prob, result, y)
-            answer_args = (prob.A, prob.b, dx, _NONE if y is None else y, y is not None)
+            answer_args = (prob.A, prob.b, dx, _NONE if y is None else y, y is not None, alpha)
         x_out, res, *measure = finish(A_all, b_all, buf.offsets, x, x_new, mats, P, q, *answer_args)
         if pending is not None:
             failure = self._judge(pending, measure, accepted, hierarchy, x, ranks, t0)

@@ -19,6 +19,7 @@ from solvers.linalg import NOISE_FLOOR, truncated_svd
 from solvers.pinv_kernel import (
     NOT_CONVERGED,
     OK,
+    level_scale,
     pinv_levels_into,
     pinv_recursion_into,
     workspace_size,
@@ -65,12 +66,16 @@ class PinvResolver:
         ranks = []
         for level in hierarchy.levels:
             A, b = level.stacked()
+            cs = level_scale(A)  # a power of two where the squares would over- or underflow
+            if cs != 1.0:
+                A, b = A * cs, b * cs
             svd = truncated_svd(A @ N, self.rtol, np.linalg.norm(A))
             ranks.append(svd.rank)
             if svd.rank == 0:
                 continue
             s = svd.s
-            inv_s = s / (s * s + self.damping**2) if self.damping else 1.0 / s
+            dmp = self.damping * cs  # in the units of the (scaled) rows
+            inv_s = s / (s * s + dmp**2) if self.damping else 1.0 / s
             x = x + svd.Vt.T @ (inv_s * (svd.U.T @ (b - A @ x)))  # 000 eq. (6)
             # 000 eq. (7): (A N)^+ (A N) = V_r V_r^T, undamped whatever the step's damping
             N = N - (N @ svd.Vt.T) @ svd.Vt

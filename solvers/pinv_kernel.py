@@ -10,6 +10,8 @@ the noise floor), so the numpy path and this kernel drop the same directions.
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 from numba import njit
 
@@ -20,6 +22,42 @@ from numba import njit
 FASTMATH = {"reassoc", "contract"}
 ORTHO_TOL = 1e-15
 MAX_SWEEPS = 60
+#: a level whose largest entry lies outside [2^-100, 2^100] is worked on scaled by a power of two
+#: (:func:`level_scale`): the squares and products of the rotations over- or underflow far
+#: before the entries do (1e78 entries made ``sqrt(a * b)`` infinite and every row pair look
+#: orthogonal; 1e154 made every square infinite, rank 0 and ``x = 0``)
+SAFE_LO, SAFE_HI = 2.0**-100, 2.0**100
+
+
+@njit(cache=True)
+def unit_scale(v):  # pragma: no cover - compiled
+    """The power of two ``c`` with ``c |v|`` in ``[0.5, 1)``; ``1.0`` for 0, NaN or Inf. Scaling
+    by it is exact: it changes the exponent only."""
+    v = abs(v)
+    if not (v > 0.0 and np.isfinite(v)):
+        return 1.0
+    return math.ldexp(1.0, -math.frexp(v)[1])
+
+
+@njit(cache=True)
+def level_scale(A):  # pragma: no cover - compiled
+    """``1.0`` for a level whose largest entry is in ``[SAFE_LO, SAFE_HI]`` (or zero, or not
+    finite), else the power of two that brings it into ``[0.5, 1)``.
+
+    A power of two changes no digit of any product or sum, and the recursion does not depend on
+    a level's scale (000 eq. (6)-(7) with ``c A_i, c b_i``: ``(c M)^+ c e = M^+ e``, and the
+    rank rule is relative), so a scaled level gives the unscaled answer exactly; a level in the
+    safe range is left as it is, bit for bit.
+    """
+    amax = 0.0
+    for a in range(A.shape[0]):
+        for q in range(A.shape[1]):
+            v = abs(A[a, q])
+            if v > amax:
+                amax = v
+    if SAFE_LO <= amax <= SAFE_HI:
+        return 1.0
+    return unit_scale(amax)
 
 
 @njit(cache=True, fastmath=FASTMATH)
@@ -106,13 +144,14 @@ def pinv_recursion(A, b, offsets, rtol, noise_floor, damping):  # pragma: no cov
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _one_direction(A, b, x, N, z, rtol, noise_floor, damping):  # pragma: no cover - compiled
+def _one_direction(A, b, cs, x, N, z, rtol, noise_floor, damping):  # pragma: no cover - compiled
     """A level when the levels above left one direction free (``N = z z^T``); its rank (0, 1).
 
     ``z`` is read off ``N``: its column of largest diagonal, normalised. The step is 000 eq.
     (6) with ``(A_i N)^+ = z (A_i z)^T / ||A_i z||^2``; the rank decision is the SVD path's
     (the one singular value ``||A_i z||`` is kept if above the noise floor: ``rtol`` cannot
-    drop the largest singular value).
+    drop the largest singular value). ``cs``: the level's :func:`level_scale`, applied to its
+    rows and to ``damping`` (which is in the rows' units).
     """
     mi, n = A.shape
     j = 0
@@ -129,9 +168,9 @@ def _one_direction(A, b, x, N, z, rtol, noise_floor, damping):  # pragma: no cov
     c = 0.0
     for a in range(mi):
         acc = 0.0
-        err = b[a]
+        err = b[a] * cs
         for q in range(n):
-            aq = A[a, q]
+            aq = A[a, q] * cs
             scale += aq * aq
             acc += aq * z[q]
             err -= aq * x[q]
@@ -140,14 +179,15 @@ def _one_direction(A, b, x, N, z, rtol, noise_floor, damping):  # pragma: no cov
     s = np.sqrt(s2)
     if s <= 0.0 or s <= max(rtol * s, noise_floor * np.sqrt(scale)):  # 000 section 7 + floor
         return 0
-    inv = s / (s * s + damping * damping) if damping > 0.0 else 1.0 / s
+    dmp = damping * cs
+    inv = s / (s * s + dmp * dmp) if damping > 0.0 else 1.0 / s
     for q in range(n):
         x[q] += z[q] * (c / s) * inv  # 000 eq. (6): x += z u^T e / s, u = A_i z / s
     return 1
 
 
 @njit(cache=True, fastmath=FASTMATH)
-def _decompose(A, b, x, N, identity, M, W, R, e, s, d, rtol, noise_floor):  # pragma: no cover
+def _decompose(A, b, cs, x, N, identity, M, W, R, e, s, d, rtol, noise_floor):  # pragma: no cover
     """The level's rank decision: ``M = A_i N_{i-1}``, ``e = b_i - A_i x_{i-1}``, rows rotated
     (``R M = W``), singular values ``s`` (row norms of ``W``); returns ``(threshold,
     converged)``, the threshold ``-1`` when every singular value is 0.
@@ -155,25 +195,26 @@ def _decompose(A, b, x, N, identity, M, W, R, e, s, d, rtol, noise_floor):  # pr
     Kept: ``s > max(rtol s_max, noise_floor ||A_i||)`` (000 section 7 + the noise floor of
     solvers.linalg). The cascade's level kernel calls this too, so that both resolvers take
     their rank decisions in the same loops. ``identity``: ``N = I`` exactly (no product). ``d``
-    is the rotations' scratch (it may be ``s``).
+    is the rotations' scratch (it may be ``s``). ``cs``: the level's :func:`level_scale`; ``M``,
+    ``e``, ``W``, ``s`` and the threshold are those of the rows ``cs A_i, cs b_i``.
     """
     mi, n = A.shape
     scale = 0.0
     for a in range(mi):  # M = A_i N_{i-1}, e = b_i - A_i x_{i-1}
-        acc_e = b[a]
+        acc_e = b[a] * cs
         for q in range(n):
-            aq = A[a, q]
+            aq = A[a, q] * cs
             scale += aq * aq
             acc_e -= aq * x[q]
         e[a] = acc_e
         if identity:
             for q in range(n):
-                M[a, q] = A[a, q]
+                M[a, q] = A[a, q] * cs
             continue
         for q in range(n):
             acc = 0.0
             for p in range(n):
-                acc += A[a, p] * N[p, q]
+                acc += (A[a, p] * cs) * N[p, q]
             M[a, q] = acc
     converged = _jacobi_rows(M, R, W, d)
     s_max = 0.0
@@ -202,11 +243,13 @@ def _level(A, b, x, work, identity, free, rtol, noise_floor, damping):  # pragma
     if mi == 0 or free == 0:
         return 0, True
     N, M, W, R, e, s, dnorm, v, Nv = _views(work, n, mi)
+    cs = level_scale(A)  # 1.0 unless the level's entries would over- or underflow
     if free == 1 and not identity:
         # one free direction z: N = z z^T and A_i N = (A_i z) z^T, whose only singular
         # value is ||A_i z||; no SVD of an m x n matrix for what a 7-DOF arm's self-motion is
-        return _one_direction(A, b, x, N, v, rtol, noise_floor, damping), True
-    thr, converged = _decompose(A, b, x, N, identity, M, W, R, e, s, dnorm, rtol, noise_floor)
+        return _one_direction(A, b, cs, x, N, v, rtol, noise_floor, damping), True
+    thr, converged = _decompose(A, b, cs, x, N, identity, M, W, R, e, s, dnorm, rtol, noise_floor)
+    dmp = damping * cs  # the step's damping is in the units of the (scaled) rows
     if thr < 0.0:
         return 0, converged
     r = 0
@@ -217,7 +260,7 @@ def _level(A, b, x, work, identity, free, rtol, noise_floor, damping):  # pragma
         c = 0.0
         for a in range(mi):
             c += R[k, a] * e[a]
-        inv = s[k] / (s[k] * s[k] + damping * damping) if damping > 0.0 else 1.0 / s[k]
+        inv = s[k] / (s[k] * s[k] + dmp * dmp) if damping > 0.0 else 1.0 / s[k]
         for q in range(n):
             v[q] = W[k, q] / s[k]
             x[q] += v[q] * (c * inv)  # 000 eq. (6), one retained direction at a time
@@ -260,13 +303,25 @@ def _start(work, x, n):  # pragma: no cover - compiled
 
 @njit(cache=True)
 def _residual(A, b, x):  # pragma: no cover - compiled
+    """``||A x - b||``; summed again scaled by its largest entry where the squares would over-
+    or underflow (the plain sum, bit for bit, everywhere else)."""
     acc = 0.0
+    big = 0.0
     for a in range(A.shape[0]):
         d = -b[a]
         for q in range(A.shape[1]):
             d += A[a, q] * x[q]
         acc += d * d
-    return np.sqrt(acc)
+        big = max(big, abs(d))
+    if not (big > 1e150 or 0.0 < big < 1e-150) or not np.isfinite(big):
+        return np.sqrt(acc)
+    acc = 0.0
+    for a in range(A.shape[0]):
+        d = -b[a]
+        for q in range(A.shape[1]):
+            d += A[a, q] * x[q]
+        acc += (d / big) * (d / big)
+    return big * np.sqrt(acc)
 
 
 @njit(cache=True)

@@ -9,6 +9,7 @@ row is a zero row for every resolver, so that the row count never changes betwee
 from __future__ import annotations
 
 import enum
+import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Protocol, runtime_checkable
@@ -205,11 +206,20 @@ class Hierarchy:
         out = np.empty(len(self.levels))
         for i, lv in enumerate(self.levels):
             A, b = lv.stacked()
-            out[i] = np.linalg.norm(A @ x - b)
+            out[i] = robust_norm(A @ x - b)
         return out
 
     def __repr__(self) -> str:
         return f"Hierarchy(n={self.n}, levels={[lv.m for lv in self.levels]})"
+
+
+def robust_norm(v: np.ndarray) -> float:
+    """``||v||``, also where its squares would over- or underflow (numpy's ``norm`` returns Inf
+    for entries of 1e155 and 0 for entries of 1e-155): scaled by the largest entry there."""
+    big = float(np.abs(v).max()) if v.size else 0.0
+    if not (big > 1e150 or 0.0 < big < 1e-150) or not math.isfinite(big):
+        return float(np.linalg.norm(v))
+    return big * float(np.linalg.norm(v / big))
 
 
 class Status(enum.StrEnum):

@@ -134,6 +134,7 @@ def test_level_kernel_is_the_truncated_svd_of_the_projected_rows():
     from solvers.cascade_kernel import step
     from solvers.cascade_projector import _Buffers
     from solvers.linalg import NOISE_FLOOR, truncated_svd
+    from solvers.pinv_kernel import unit_scale
 
     rtol = 1e-2
     for h in _draws(60, seed=11):
@@ -144,7 +145,7 @@ def test_level_kernel_is_the_truncated_svd_of_the_projected_rows():
             if free == 0:  # skipped by the resolver: rank 0 (below the noise floor)
                 assert truncated_svd(A @ N, rtol, np.linalg.norm(A)).rank == 0
                 continue
-            r, converged, *_ = step(
+            r, converged, alpha, *_ = step(
                 A, b, lo, free == h.n, buf.x, buf.x_new, buf.mats, buf.R, buf.vecs, buf.C[i],
                 buf.d[i], buf.A, buf.b, rtol, NOISE_FLOOR, buf.P, buf.q, *buf.no_answer,
             )  # fmt: skip
@@ -152,7 +153,12 @@ def test_level_kernel_is_the_truncated_svd_of_the_projected_rows():
             assert converged
             svd = truncated_svd(A @ N, rtol, np.linalg.norm(A))
             assert r == svd.rank
-            C, d = buf.C[i][:r], buf.d[i][:r]
+            if r:  # the QP the backend sees is of order 1: rows and right-hand side
+                assert 0.5 <= np.linalg.norm(buf.C[i][:r], axis=1).max() < 1.0
+                assert 0.5 <= np.abs(buf.d[i][:r]).max() < 1.0 or not buf.d[i][:r].any()
+            # undo the equilibration (powers of two: exact) to compare with the SVD
+            row = unit_scale(svd.s[0]) if r else 1.0
+            C, d = buf.C[i][:r] / row, buf.d[i][:r] * alpha / row
             scale = max(1.0, float(svd.s[0])) if r else 1.0
             s = np.sort(np.linalg.norm(C, axis=1))[::-1]
             np.testing.assert_allclose(s, svd.s, rtol=1e-10, atol=1e-12 * scale)
