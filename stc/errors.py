@@ -40,6 +40,20 @@ class ConfigError(StcError, ValueError):
         super().__init__(f"config key {key!r}: {message}")
 
 
+class ConfigTypeError(ConfigError, TypeError):
+    """A configuration key or resolver option has the wrong type (a string or a bool where a
+    number is expected, a float where an integer is); also a ``TypeError``."""
+
+
+class InputTypeError(StcError, TypeError):
+    """An argument is of the wrong kind: not a Hierarchy, a complex or string array, ..."""
+
+
+class InputValueError(StcError, ValueError):
+    """An argument has the right type and an impossible value (an empty level, an activation
+    that is neither 0 nor 1)."""
+
+
 class SolverNotFound(StcError, LookupError):
     """A resolver or QP backend name is unknown or its package is not installed."""
 

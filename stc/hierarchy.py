@@ -15,8 +15,8 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from stc.errors import ShapeError, SolverFailure, StcError
-from stc.validate import as_finite, is_finite_float_array
+from stc.errors import InputTypeError, InputValueError, ShapeError, SolverFailure
+from stc.validate import as_finite, is_finite_float_array, plain
 
 _NO_ROWS = np.zeros(0, dtype=int)
 _NO_ROWS.flags.writeable = False
@@ -54,8 +54,8 @@ class Task:
             act = as_finite(f"task {self.name!r}.switching", switching, shape=(m,))
             if not np.all((act == 0.0) | (act == 1.0)):
                 bad = act[(act != 0.0) & (act != 1.0)][0]
-                raise StcError(
-                    f"task {self.name!r}.switching: activations must be 0 or 1, got {bad!r}"
+                raise InputValueError(
+                    f"task {self.name!r}.switching: activations must be 0 or 1, got {plain(bad)}"
                 )
             self.switching = act
 
@@ -89,12 +89,19 @@ class Level:
     __slots__ = ("tasks", "name")
 
     def __init__(self, tasks: Sequence[Task], name: str | None = None):
-        self.tasks = list(tasks)
+        try:
+            self.tasks = list(tasks)
+        except TypeError:  # a lone Task, None: not a sequence of tasks
+            raise InputTypeError(
+                f"level {name!r}: expected a list of Task, got {type(tasks).__name__}"
+            ) from None
         if not self.tasks:
-            raise StcError(f"level {name!r}: needs at least one task")
-        for t in self.tasks:
+            raise InputValueError(f"level {name!r}: needs at least one task")
+        for i, t in enumerate(self.tasks):
             if not isinstance(t, Task):
-                raise StcError(f"level {name!r}: expected Task, got {type(t).__name__}")
+                raise InputTypeError(
+                    f"level {name!r} task {i}: expected Task, got {type(t).__name__}"
+                )
         n = self.tasks[0].n
         for t in self.tasks[1:]:
             if t.n != n:
@@ -155,14 +162,23 @@ class Hierarchy:
     __slots__ = ("levels", "_no_switching")
 
     def __init__(self, levels: Sequence[Level]):
-        self.levels = list(levels)
+        try:
+            self.levels = list(levels)
+        except TypeError:  # a lone Level, None
+            raise InputTypeError(
+                f"hierarchy: expected a list of Level, got {type(levels).__name__}"
+            ) from None
         if not self.levels:
-            raise StcError("hierarchy: needs at least one level")
-        n = self.levels[0].n
+            raise InputValueError("hierarchy: needs at least one level")
+        n = None  # taken from level 0 once its type is checked (None has no .n)
         for i, lv in enumerate(self.levels):
             if not isinstance(lv, Level):
-                raise StcError(f"hierarchy level {i}: expected Level, got {type(lv).__name__}")
-            if lv.n != n:
+                raise InputTypeError(
+                    f"hierarchy level {i}: expected Level, got {type(lv).__name__}"
+                )
+            if n is None:
+                n = lv.n
+            elif lv.n != n:
                 raise ShapeError(f"hierarchy level {i} ({lv.name!r})", f"(*, {n})", (lv.m, lv.n))
         switching = any(t.switching is not None for lv in self.levels for t in lv.tasks)
         # without switching rows every solve reports the same empty active sets: built once
@@ -189,7 +205,12 @@ class Hierarchy:
                     a, bb = t.effective()
                     As.append(a)
                     bs.append(bb)
-                rows += t.A.shape[0]
+                m = t.A.shape[0]
+                if t.b.size != m:  # t.b replaced or reshaped after the Task was built
+                    from stc.hierarchy_check import verify  # (a cycle at import time)
+
+                    verify(self)
+                rows += m
             offsets.append(rows)
         # one concatenate for all tasks: vstack's atleast_2d and per-level stacks cost on this path
         return np.concatenate(As, axis=0), np.concatenate(bs), np.array(offsets)
