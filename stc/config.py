@@ -11,13 +11,18 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import numbers
 import tomllib
 import types
 import typing
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from stc.errors import ConfigError
+from stc.errors import ConfigError, ConfigTypeError
+from stc.validate import bool_option, int_option, plain
+
+#: seeds feed ``np.random.default_rng``, which takes integers >= 0 only; the top is TOML's int64
+SEED_RANGE = (0, 2**63 - 1)
 
 
 @dataclass
@@ -36,6 +41,9 @@ class ResolverConfig:
     compiled_tick: bool = False
 
     def validate(self) -> None:
+        # the types first (a dataclass built in Python skips _coerce): "no" is not False
+        for key in ("qp_native", "compiled_tick"):
+            bool_option(f"resolver.{key}", getattr(self, key))
         if self.method not in ("pinv", "cascade"):
             raise ConfigError(
                 "resolver.method", f"must be 'pinv' or 'cascade', got {self.method!r}"
@@ -81,8 +89,8 @@ class EquivConfig:
     tolerance: float = 1e-9  # max relative disagreement with pinv allowed per backend
 
     def validate(self) -> None:
-        if self.draws < 1:
-            raise ConfigError("equiv.draws", f"must be >= 1, got {self.draws!r}")
+        int_option("equiv.draws", self.draws, 1)
+        check_seed("equiv.seed", self.seed)
         _check_range("equiv.tolerance", self.tolerance, 0.0, 1.0)
 
 
@@ -98,6 +106,7 @@ class ScenarioConfig:
 
     def validate(self) -> None:
         _check_range("scenario.duration_s", self.duration_s, 1e-9, math.inf)
+        check_seed("scenario.seed", self.seed)
 
 
 @dataclass
@@ -163,9 +172,20 @@ def resolver_from_spec(spec: str, rtol: float) -> ResolverConfig:
 
 
 def _check_range(key, value, lo, hi, hi_open=False) -> None:
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):  # a dataclass built in
+        raise ConfigTypeError(key, f"must be a number, got {_kind(value)}")  # Python, unchecked
     if not math.isfinite(value) or value < lo or value > hi or (hi_open and value >= hi):
         bracket = ")" if hi_open else "]"
-        raise ConfigError(key, f"must be in [{lo}, {hi}{bracket}, got {value!r}")
+        raise ConfigError(key, f"must be in [{lo}, {hi}{bracket}, got {plain(value)}")
+
+
+def check_seed(key: str, value) -> int:
+    """A seed numpy accepts: an integer in :data:`SEED_RANGE` (``default_rng(-1)`` raises a
+    bare ValueError deep inside a run otherwise)."""
+    seed = int_option(key, value, SEED_RANGE[0])
+    if seed > SEED_RANGE[1]:
+        raise ConfigError(key, f"must be <= 2**63 - 1, got {seed}")
+    return seed
 
 
 def _coerce(key: str, value, typ):
@@ -173,12 +193,12 @@ def _coerce(key: str, value, typ):
     origin = typing.get_origin(typ)
     if dataclasses.is_dataclass(typ):
         if not isinstance(value, dict):
-            raise ConfigError(key, f"must be a table, got {type(value).__name__} {value!r}")
+            raise ConfigTypeError(key, f"must be a table, got {_kind(value)}")
         return build_dataclass(typ, value, key)
     if origin in (list, tuple):
         (item,) = typing.get_args(typ)[:1]
         if not isinstance(value, list):
-            raise ConfigError(key, f"must be an array, got {type(value).__name__} {value!r}")
+            raise ConfigTypeError(key, f"must be an array, got {_kind(value)}")
         return [_coerce(f"{key}[{i}]", v, item) for i, v in enumerate(value)]
     if origin in (typing.Union, types.UnionType):
         errors = []
@@ -190,31 +210,37 @@ def _coerce(key: str, value, typ):
         raise ConfigError(key, f"value {value!r} fits none of {typing.get_args(typ)}")
     if typ is float:
         if isinstance(value, bool) or not isinstance(value, int | float):
-            raise ConfigError(key, f"must be a number, got {type(value).__name__} {value!r}")
+            raise ConfigTypeError(key, f"must be a number, got {_kind(value)}")
         if not math.isfinite(value):
             raise ConfigError(key, f"must be finite, got {value!r}")
         return float(value)
     if typ is int:
         if isinstance(value, bool) or not isinstance(value, int):
-            raise ConfigError(key, f"must be an integer, got {type(value).__name__} {value!r}")
+            raise ConfigTypeError(key, f"must be an integer, got {_kind(value)}")
+        if key.rsplit(".", 1)[-1] == "seed":  # every table's seed (plant, scene, ...)
+            check_seed(key, value)
         return value
     if typ is bool:
         if not isinstance(value, bool):
-            raise ConfigError(key, f"must be true or false, got {type(value).__name__} {value!r}")
+            raise ConfigTypeError(key, f"must be true or false, got {_kind(value)}")
         return value
     if typ is str:
         if not isinstance(value, str):
-            raise ConfigError(key, f"must be a string, got {type(value).__name__} {value!r}")
+            raise ConfigTypeError(key, f"must be a string, got {_kind(value)}")
         return value
     if typ is dict:
         if not isinstance(value, dict):
-            raise ConfigError(key, f"must be a table, got {type(value).__name__} {value!r}")
+            raise ConfigTypeError(key, f"must be a table, got {_kind(value)}")
         return dict(value)
     if typ is type(None):
         if value is not None:
             raise ConfigError(key, f"must be empty, got {value!r}")
         return None
     raise ConfigError(key, f"unsupported type {typ!r}")  # a bug in the schema, not the file
+
+
+def _kind(value) -> str:
+    return f"{type(value).__name__} {plain(value)}"
 
 
 def build_dataclass(cls, data: dict, prefix: str = ""):
@@ -255,7 +281,12 @@ def load_config(source: str | Path | dict | None = None, overrides=()) -> Config
         if not path.is_file():
             raise ConfigError("CONFIG", f"no such file {str(path)!r}")
         try:
-            data = tomllib.loads(path.read_text())
+            data = tomllib.loads(path.read_text(encoding="utf-8"))  # TOML is UTF-8 by definition
+        except UnicodeDecodeError as exc:
+            raise ConfigError(
+                str(path),
+                f"not UTF-8 text: byte {exc.object[exc.start]:#04x} at offset {exc.start}",
+            ) from exc
         except tomllib.TOMLDecodeError as exc:
             raise ConfigError(str(path), f"not valid TOML: {exc}") from exc
     for text in overrides:

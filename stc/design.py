@@ -18,7 +18,7 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, field
 
-from stc.errors import ConfigError
+from stc.validate import real_option
 
 GOLDEN = (3.0 + math.sqrt(5.0)) / 2.0  # fastest root of s^2 + 3 sqrt(K) s + K, over sqrt(K)
 
@@ -47,11 +47,24 @@ def fastest_pole(kv: float, kp: float) -> float:
     return math.sqrt(kp)  # complex pair: |root| = sqrt(kp)
 
 
+#: control periods the design accepts, s: beyond them the squared bandwidths of step 3 overflow
+#: (Ts = 1e-300 gives f_SM = 5e299 Hz, an OverflowError) or underflow to a zero gain; a real
+#: controller runs far inside (000: 0.02 s)
+TS_RANGE = (1e-9, 1e3)
+
+
+def check_inputs(Ts: float, filter_hz: float = 73.0, robot_hz: float = 30.0) -> None:
+    """Refuse what no design comes from: non-numbers, NaN, Inf, values <= 0, and ``Ts`` outside
+    :data:`TS_RANGE`; :class:`ConfigError` names the argument and the value."""
+    lo, hi = TS_RANGE
+    real_option("Ts", Ts, lo, hi)  # also refuses 0, negatives, NaN and Inf
+    for key, v in (("filter_hz", filter_hz), ("robot_hz", robot_hz)):
+        real_option(key, v, 0.0, math.inf, lo_open=True, hi_open=True)
+
+
 def design_000(Ts: float, filter_hz: float = 73.0, robot_hz: float = 30.0) -> Design:
     """000 section 6.2, steps 2 and 3, from the control period ``Ts``."""
-    for key, v in (("Ts", Ts), ("filter_hz", filter_hz), ("robot_hz", robot_hz)):
-        if not (math.isfinite(v) and v > 0):
-            raise ConfigError(key, f"must be > 0, got {v!r}")
+    check_inputs(Ts, filter_hz, robot_hz)
     f_sm = 1.0 / (2.0 * Ts)  # 000 section 6.1
     warnings = []
     if f_sm >= filter_hz:
@@ -74,6 +87,7 @@ def design_000(Ts: float, filter_hz: float = 73.0, robot_hz: float = 30.0) -> De
 
 def check_000(values: dict, Ts: float) -> list[str]:
     """Where given 000 gains depart from the section 6.2 rules (for configs written by hand)."""
+    check_inputs(Ts)
     f_sm = 1.0 / (2.0 * Ts)
     notes = []
     for name, pole, target in (
@@ -92,6 +106,7 @@ def check_000(values: dict, Ts: float) -> list[str]:
 def check_002(Ts: float, K_d1: float, K_b1: float, K_p2: float, K_d2: float,
               M3: float, C3: float, K_p3: float, K_d3: float) -> Design:  # fmt: skip
     """002 section 4.2 step 2a: each level's kinematic bandwidth well below ``f_SMC``."""
+    check_inputs(Ts)
     f_smc = 1.0 / (2.0 * Ts)
     bands = {
         "f_SMC": f_smc,
