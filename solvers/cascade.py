@@ -43,6 +43,8 @@ from solvers.qp import make_backend
 from solvers.qp.base import QPProblem, check
 from stc.errors import ConfigError
 from stc.hierarchy import Hierarchy, Solution, Status
+from stc.hierarchy_check import check_hierarchy, verify
+from stc.validate import bool_option, real_option
 
 FORMS = ("reduced", "frozen")
 
@@ -66,25 +68,34 @@ class CascadeResolver:
         qp_native: bool = False,
         accuracy: float | None = None,
     ):
-        if not (np.isfinite(rtol) and 0.0 <= rtol < 1.0):
-            raise ConfigError("resolver.rtol", f"must be in [0, 1), got {rtol!r}")
+        rtol = real_option("resolver.rtol", rtol, 0.0, 1.0, hi_open=True)
         if form not in FORMS:
             raise ConfigError("resolver.form", f"must be one of {FORMS}, got {form!r}")
+        qp_native = bool_option("resolver.qp_native", qp_native)  # "no" is truthy, not False
+        if accuracy is not None:  # 0 would accept no answer; NaN every answer
+            accuracy = real_option("resolver.accuracy", accuracy, 0.0, 1.0, lo_open=True)
         self.backend = make_backend(backend)
-        self.rtol = float(rtol)
+        self.rtol = rtol
         self.form = form
-        self.qp_native = bool(qp_native)
+        self.qp_native = qp_native
         self.accuracy = float(accuracy if accuracy is not None else self.backend.accuracy)
         self.name = f"cascade:{self.backend.name}" + (":native" if qp_native else "")
         self._states: dict[int, object] = {}  # one backend state per level: warm starts
         self._projector = ProjectorCascade(self) if form == "reduced" and not qp_native else None
 
     def solve(self, hierarchy: Hierarchy) -> Solution:
-        if self._projector is not None:
-            solution = self._projector.solve(hierarchy)
-            if solution is not None:
-                return solution
-        return self._solve_general(hierarchy)
+        check_hierarchy(
+            hierarchy, self.name
+        )  # not a Hierarchy, or arrays changed since the Task was built
+        try:
+            if self._projector is not None:
+                solution = self._projector.solve(hierarchy)
+                if solution is not None:
+                    return solution
+            return self._solve_general(hierarchy)
+        except np.linalg.LinAlgError:  # a NaN written into a task after construction
+            verify(hierarchy)  # raises NonFiniteError naming it
+            raise
 
     def _solve_general(self, hierarchy: Hierarchy) -> Solution:
         """Every form and variant, on a null-space basis from numpy's SVD."""
@@ -157,6 +168,7 @@ class CascadeResolver:
 
     def _failure(self, hierarchy, x, level, reason, result, ranks, t0) -> Solution:
         """Keep the higher levels' answer when a lower level fails; NaN when nothing is kept."""
+        verify(hierarchy)  # an Inf written into a task after construction: named, not reported
         if level == 0:
             status = Status.INFEASIBLE if result.status == "infeasible" else Status.FAILED
             if result.x is not None and result.status not in ("infeasible", "failed"):

@@ -29,8 +29,10 @@ from solvers.numba_deps import track
 from solvers.qp import daqp_, kkt
 from solvers.qp import daqp_capi as capi
 from solvers.qp.daqp_ import _GIVEN, _RAW, _STATUS
-from stc.errors import ConfigError, SolverNotFound
+from stc.errors import ConfigError, SolverNotFound, StcError
 from stc.hierarchy import Hierarchy, Solution, Status
+from stc.hierarchy_check import require_hierarchy, verify
+from stc.validate import bool_option, int_option, real_option
 
 #: exit flags that come with an answer to be judged (daqp_._result keeps ``x`` for these)
 GIVEN_FLAGS = tuple(sorted(f for f, (status, _) in _STATUS.items() if status in _GIVEN))
@@ -200,11 +202,15 @@ class CompiledDaqpCascade:
     _MAX_SHAPES = 8
 
     def __init__(self, rtol=1e-2, form="reduced", qp_native=False, accuracy=None, iter_limit=None):
+        qp_native = bool_option("resolver.qp_native", qp_native)
         if form != "reduced" or qp_native:
             raise ConfigError("resolver.form", f"{self.name} solves the reduced equality cascade "
                               f"only, got form={form!r}, qp_native={qp_native!r}")  # fmt: skip
-        if not (np.isfinite(rtol) and 0.0 <= rtol < 1.0):
-            raise ConfigError("resolver.rtol", f"must be in [0, 1), got {rtol!r}")
+        rtol = real_option("resolver.rtol", rtol, 0.0, 1.0, hi_open=True)
+        if accuracy is not None:  # 0 would accept no answer; NaN every answer
+            accuracy = real_option("resolver.accuracy", accuracy, 0.0, 1.0, lo_open=True)
+        if iter_limit is not None:
+            iter_limit = int_option("resolver.iter_limit", iter_limit, 1)
         if not capi.AVAILABLE:
             raise SolverNotFound(f"{self.name}: daqp's C API is not usable here ({capi.REASON})")
         backend = daqp_.Backend()
@@ -219,8 +225,18 @@ class CompiledDaqpCascade:
         self._general = None  # numpy path, when the Jacobi rotations do not converge
 
     def solve(self, hierarchy: Hierarchy) -> Solution:
+        try:
+            return self._solve(hierarchy)
+        except Exception as exc:  # not a Hierarchy, or arrays replaced since the Task was built
+            if isinstance(exc, StcError):  # (a list, another n): the constructors' checks say
+                raise
+            require_hierarchy(hierarchy, self.name)
+            verify(hierarchy)
+            raise
+
+    def _solve(self, hierarchy: Hierarchy) -> Solution:
         t0 = time.perf_counter()
-        A, b, offsets = hierarchy.stacked()
+        A, b, offsets = hierarchy.stacked()  # checks each task's b against its A's rows
         if A.dtype != np.float64 or b.dtype != np.float64:
             A, b = A.astype(np.float64), b.astype(np.float64)
         key = (A.shape[1], A.shape[0], offsets.shape[0])
@@ -247,6 +263,7 @@ class CompiledDaqpCascade:
 
     def _failure(self, hierarchy: Hierarchy, buf: _Buffers, code: int, t0: float) -> Solution:
         """``CascadeResolver._failure``: the higher levels' ``x`` kept, NaN when nothing is."""
+        verify(hierarchy)  # a NaN or Inf written into a task after construction: named
         out = buf.out
         if code == NOT_CONVERGED:  # never seen on the test draws: numpy's SVD path answers
             if self._general is None:

@@ -23,8 +23,10 @@ from solvers.pinv_kernel import (
     pinv_recursion_into,
     workspace_size,
 )
-from stc.errors import ConfigError
+from stc.errors import ConfigError, StcError
 from stc.hierarchy import Hierarchy, Solution, Status
+from stc.hierarchy_check import check_hierarchy, require_hierarchy, verify
+from stc.validate import real_option
 
 
 class PinvResolver:
@@ -44,20 +46,31 @@ class PinvResolver:
         if kernel not in self.KERNELS:
             raise ConfigError("resolver.kernel", f"must be one of {self.KERNELS}, got {kernel!r}")
         self.kernel = kernel
-        if not (np.isfinite(rtol) and 0.0 <= rtol < 1.0):
-            raise ConfigError("resolver.rtol", f"must be in [0, 1), got {rtol!r}")
-        if not (np.isfinite(damping) and damping >= 0.0):
-            raise ConfigError("resolver.damping", f"must be >= 0, got {damping!r}")
-        self.rtol = float(rtol)
-        self.damping = float(damping)
+        self.rtol = real_option("resolver.rtol", rtol, 0.0, 1.0, hi_open=True)
+        self.damping = real_option("resolver.damping", damping, 0.0)
         self._key: tuple | None = None
 
     def solve(self, hierarchy: Hierarchy) -> Solution:
         if self.kernel == "jacobi":
-            return self._solve_compiled(hierarchy)
+            try:
+                return self._solve_compiled(hierarchy)
+            except Exception as exc:  # not a Hierarchy, or arrays replaced since the Task was
+                if isinstance(exc, StcError):  # built (a list, an int or 1-D array): named
+                    raise
+                require_hierarchy(hierarchy, self.name)
+                verify(hierarchy)
+                raise
+        check_hierarchy(hierarchy, self.name)
         return self._solve_lapack(hierarchy)
 
     def _solve_lapack(self, hierarchy: Hierarchy) -> Solution:
+        try:
+            return self._lapack(hierarchy)
+        except np.linalg.LinAlgError:  # NaN or Inf rows, written into a Task after it was built
+            verify(hierarchy)  # raises NonFiniteError naming the task, field and index
+            raise
+
+    def _lapack(self, hierarchy: Hierarchy) -> Solution:
         t0 = time.perf_counter()
         n = hierarchy.n
         x = np.zeros(n)  # 000 eq. (6): x_0 = 0
@@ -75,6 +88,8 @@ class PinvResolver:
             # 000 eq. (7): (A N)^+ (A N) = V_r V_r^T, undamped whatever the step's damping
             N = N - (N @ svd.Vt.T) @ svd.Vt
         ok = bool(np.all(np.isfinite(x)))
+        if not ok:
+            verify(hierarchy)  # a non-finite input names itself; else the failure is reported
         return Solution(
             x=x if ok else np.full(n, np.nan),
             status=Status.SOLVED if ok else Status.FAILED,
@@ -104,6 +119,8 @@ class PinvResolver:
             code = pinv_recursion_into(
                 A, b, offsets, self.rtol, NOISE_FLOOR, self.damping, work, x, ranks, res
             )
+        if code != OK:  # a NaN written into a task after construction: named, not solved
+            verify(hierarchy)
         if code == NOT_CONVERGED:  # never seen on the test draws; LAPACK is the safe answer
             return self._solve_lapack(hierarchy)
         ok = code == OK
@@ -140,17 +157,25 @@ def _level_arrays(hierarchy: Hierarchy):
     equality rows in C-contiguous writeable arrays (what the controllers build), else
     ``(None, None, 0)`` (then the levels are stacked: several tasks, switching rows, other
     layouts; numba compiles one type of tuple, and a tuple of mixed layouts is not one)."""
-    As, bs, rows = [], [], 0
+    As, bs, rows, n = [], [], 0, -1
     for lv in hierarchy.levels:
         if len(lv.tasks) != 1:
             return None, None, 0
         t = lv.tasks[0]
-        fa, fb = t.A.flags, t.b.flags  # one compiled type: C-contiguous, writeable float64
+        A, b = t.A, t.b
+        fa, fb = A.flags, b.flags  # one compiled type: C-contiguous, writeable float64
         if t.switching is not None or not (fa.c_contiguous and fb.c_contiguous):
             return None, None, 0
         if not (fa.writeable and fb.writeable):
             return None, None, 0
-        As.append(t.A)
-        bs.append(t.b)
-        rows += t.A.shape[0]
+        # the kernel reads As[i] with b's rows and level 0's columns: a Task's arrays replaced
+        # or reshaped since it was built (stc/hierarchy_check.py) must not reach it; the
+        # stacked path checks them (dtypes and ranks fail numba's typing, then verify names them)
+        shape = A.shape
+        if b.size != shape[0] or (n >= 0 and shape[1] != n):
+            return None, None, 0
+        n = shape[1]
+        As.append(A)
+        bs.append(b)
+        rows += shape[0]
     return tuple(As), tuple(bs), rows

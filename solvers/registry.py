@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from stc.errors import ConfigError, SolverNotFound
+from stc.errors import ConfigError, ConfigTypeError, SolverNotFound
 from stc.hierarchy import Resolver
 
 METHODS = ("pinv", "cascade")
@@ -78,5 +78,7 @@ def make_resolver(method: str, backend: str | None = None, **options) -> Resolve
         raise SolverNotFound(f"unknown resolver method {method!r}; choose one of {METHODS}")
     try:
         return factory(**options)
+    except ConfigTypeError:  # a TypeError too, but already naming the option and its value
+        raise
     except TypeError as exc:
         raise ConfigError("resolver", f"{method} does not take these options: {exc}") from exc
