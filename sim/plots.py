@@ -41,7 +41,8 @@ def plot_runs(out: Path, labels: list[str]) -> list[str]:
             if timing.exists():  # solve times live in the timing log, tick for tick
                 for r, tr in zip(records, read_log(timing)[1], strict=False):
                     r.update(tr)
-            runs.append((label, records))
+            if records:  # a run aborted before its first tick has nothing to draw
+                runs.append((label, records))
     written = []
 
     def figure(name, key, ylabel, column=None, transform=None, log=False, robust=False):

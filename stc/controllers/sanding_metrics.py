@@ -109,7 +109,9 @@ def sanding_metrics(records: list[dict], params, robot, Ts: float) -> dict:
         still = since >= 5  # a camera frame (every 3-4 ticks) has seen the panel at rest
         out["registration_error_mm"] = float(dp[still].max()) if still.any() else math.nan
         out["registration_error_moving_mm"] = float(dp.max())
-        out["registration_rot_error_mrad"] = float(np.max(np.array(rot)[still]) * 1e3)
+        out["registration_rot_error_mrad"] = (
+            float(np.max(np.array(rot)[still]) * 1e3) if still.any() else math.nan
+        )  # a run too short for the panel to be seen at rest has no such error
         d_vis = _col(records, "x_d_vision")
         if d_vis is not None and d_true is not None:
             out["d_error_mm"] = float(np.abs(d_vis[:, 0] - d_true[:, 0]).max() * 1e3)
