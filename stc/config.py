@@ -42,6 +42,10 @@ class ResolverConfig:
             )
         if self.method == "cascade" and not self.backend:
             raise ConfigError("resolver.backend", "cascade needs a backend (see `stc backends`)")
+        if self.method == "pinv" and self.backend:  # else the run would record a backend unused
+            raise ConfigError(
+                "resolver.backend", f"method 'pinv' takes no backend, got {self.backend!r}"
+            )
         _check_range("resolver.rtol", self.rtol, 0.0, 1.0, hi_open=True)
         _check_range("resolver.damping", self.damping, 0.0, math.inf)
         _check_range("resolver.accuracy", self.accuracy, 0.0, 1.0)
