@@ -9,10 +9,7 @@ The main run records every tick's hierarchy (tick replay); each further resolver
 
 from __future__ import annotations
 
-import dataclasses
-import hashlib
 import importlib
-import json
 import platform
 import sys
 import time
@@ -20,19 +17,26 @@ from pathlib import Path
 
 import numpy as np
 
+from sim.build import build_closed_loop, preflight, replay_backends
 from sim.loop import run_loop
-from sim.plant import Plant, PlantConfig, SimulationDiverged
-from sim.record import RunLog, read_log, write_manifest
-from sim.scenes import make_scene
-from solvers import available_backends, make_resolver
-from solvers.registry import cascade_resolver, compiled_cascades
-from solvers.replay import RecordingResolver, replay
+from sim.plant import SimulationDiverged
+from sim.record import RunLog, mujoco_log, read_log, write_manifest
+from sim.run_folder import (
+    cached_replay,
+    cached_run,
+    config_hash,
+    label_file,
+    replay_record,
+    set_aside,
+)
+from solvers.registry import cascade_resolver
+from solvers.replay import replay
 from stc import __version__
 from stc.atomic import write_json_atomic
 from stc.config import Config, ResolverConfig, build_dataclass, resolver_from_spec
 from stc.controllers import controller_classes
-from stc.errors import ConfigError, RunAborted
-from stc.safety import SafetyConfig, SafetyMonitor
+from stc.errors import Interrupted, RunAborted, StcError
+from stc.outdir import check_free_space, min_free_mb
 
 #: controller name -> "module:function(out, labels, params) -> [file names]" of its figures
 CONTROLLER_PLOTS = {
@@ -42,34 +46,11 @@ CONTROLLER_PLOTS = {
 }
 
 
-def _label_file(label: str) -> str:
-    return label.replace(":", "_")
-
-
-def _set_aside(path: Path) -> Path | None:
-    """Move an interrupted run's file out of the way (never delete it): ``name.interrupted-k``."""
-    if not path.exists():
-        return None
-    k = 1
-    while (aside := path.with_name(f"{path.name}.interrupted-{k}")).exists():
-        k += 1
-    path.rename(aside)
-    return aside
-
-
-def config_hash(cfg: Config) -> str:
-    """A fingerprint of everything that shapes a run: a cached run counts only if it matches."""
-    text = json.dumps(dataclasses.asdict(cfg), sort_keys=True, default=str)
-    return hashlib.sha256(text.encode()).hexdigest()[:16]
-
-
-def cached_run(out: Path, label: str, cfg: Config) -> dict | None:
-    """The metrics of a run of ``label`` that finished in ``out`` with this config, or ``None``."""
-    done = out / f"{_label_file(label)}.metrics.json"
-    if not done.exists():
-        return None
-    metrics = json.loads(done.read_text())
-    return metrics if metrics.get("config_hash") == config_hash(cfg) else None
+#: a controller's own figures (phases, windows, rates) need a trajectory: fewer ticks, none
+MIN_FIGURE_TICKS = 2
+#: free space is checked again after every this many bytes of tick log (a long run must stop
+#: cleanly when the disk fills, not only be checked at its start)
+SPACE_CHECK_BYTES = 2**20
 
 
 def run_one(cfg: Config, rcfg: ResolverConfig, out: Path, record: bool, progress=None):
@@ -78,14 +59,19 @@ def run_one(cfg: Config, rcfg: ResolverConfig, out: Path, record: bool, progress
     A log left by an interrupted run of the same resolver is set aside (renamed, not removed)
     and the run starts again; ``metrics["rerun"]`` says so.
     """
-    stem = _label_file(rcfg.label)
-    set_aside = [_set_aside(out / f"{stem}.{kind}.jsonl") for kind in ("runlog", "timing")]
+    stem = label_file(rcfg.label)
     plant, controller, resolver, safety = build_closed_loop(cfg, rcfg, record)
+    aside = [set_aside(out / f"{stem}.{kind}.jsonl") for kind in ("runlog", "timing")]
     plant_cfg = plant.config
     log_path, timing_path = out / f"{stem}.runlog.jsonl", out / f"{stem}.timing.jsonl"
     header = {"scenario": cfg.scenario.name, "resolver": rcfg.label, "Ts": plant_cfg.Ts}
     aborted = ""
-    with RunLog(log_path, header) as log, RunLog(timing_path, header) as timing:
+    need_mb = min_free_mb()
+    space = lambda: check_free_space(out, need_mb)  # noqa: E731
+    with (
+        RunLog(log_path, header, space_check=space, check_every=SPACE_CHECK_BYTES) as log,
+        RunLog(timing_path, header) as timing,
+    ):
         try:
             result = run_loop(
                 plant,
@@ -100,57 +86,19 @@ def run_one(cfg: Config, rcfg: ResolverConfig, out: Path, record: bool, progress
             aborted, result = f"{type(exc).__name__}: {exc}", None
     _, records = read_log(log_path)
     metrics = generic_metrics(records, read_log(timing_path)[1])
-    if hasattr(controller, "metrics"):  # the paper's own figures, from the tick log
-        metrics.update(controller.metrics(records))
+    if hasattr(controller, "metrics") and len(records) >= MIN_FIGURE_TICKS:
+        metrics.update(controller.metrics(records))  # the paper's own figures, from the tick log
     if result is not None:
         metrics["realtime_factor"] = result.realtime_factor
         metrics["failed_ticks"] = result.failed_ticks
     metrics["aborted"] = aborted
     metrics.update({f"safety_{k}": v for k, v in safety.events.items()})
     metrics["log"] = log_path.name
-    metrics["rerun"] = any(p is not None for p in set_aside)
+    metrics["rerun"] = any(p is not None for p in aside)
     metrics["config_hash"] = config_hash(cfg)
+    metrics["stc"] = __version__
     write_json_atomic(out / f"{stem}.metrics.json", metrics)  # this run is done: reusable
     return metrics, (resolver.ticks if record else None)
-
-
-def build_closed_loop(cfg: Config, rcfg: ResolverConfig, record: bool = False):
-    """``(plant, controller, resolver, safety)`` of one run, as ``stc run`` builds them.
-
-    The resolver is wrapped in a :class:`RecordingResolver` (keeping every tick when
-    ``record``, for the replay through the other backends).
-    """
-    scene = make_scene(cfg.scenario.name, cfg.scene)
-    plant_cfg = build_dataclass(PlantConfig, {"seed": cfg.scenario.seed, **cfg.plant}, "plant")
-    if "tool" not in cfg.plant and hasattr(scene, "tool"):  # the scene's tool, unless overridden
-        plant_cfg.tool = scene.tool
-    plant = Plant(scene, plant_cfg)
-    inner = make_resolver(rcfg.method, **rcfg.resolver_options())
-    resolver = RecordingResolver(inner, keep=record)
-    cls, params_cls = controller_classes(cfg.scenario.controller)
-    params = build_dataclass(params_cls, cfg.controller, "controller")
-    controller = cls(plant.robot, params, resolver, plant_cfg.Ts)
-    if rcfg.compiled_tick:
-        controller = _compiled(controller, cfg.scenario.controller)
-    q0 = getattr(controller, "initial_q", None)  # a controller may start at its paper's q(0)
-    if q0 is not None:
-        plant.reset(q0)
-    safety = SafetyMonitor(
-        plant.robot, build_dataclass(SafetyConfig, cfg.safety, "safety"), plant_cfg.Ts
-    )
-    return plant, controller, resolver, safety
-
-
-def _compiled(controller, name: str):
-    """The C export of the controller's tick (stc.codegen): only 000 has one."""
-    if name != "surface_treatment":
-        raise ConfigError(
-            "resolver.compiled_tick",
-            f"only the surface_treatment controller (000) has a C export, got {name!r}",
-        )
-    from stc.codegen.compiled_tick import CompiledTick000
-
-    return CompiledTick000(controller)
 
 
 def generic_metrics(records: list[dict], timing: list[dict]) -> dict:
@@ -173,13 +121,6 @@ def generic_metrics(records: list[dict], timing: list[dict]) -> dict:
     return out
 
 
-def replay_backends(spec: list[str], form: str = "reduced") -> list[str]:
-    if spec != ["all"]:
-        return list(spec)
-    compiled = compiled_cascades() if form == "reduced" else []  # they pose the reduced form
-    return available_backends() + compiled
-
-
 def replay_all(ticks, cfg: Config, main: ResolverConfig) -> dict:
     """Every recorded tick of the main run re-solved by each replay backend."""
     out, worst = {}, 0.0
@@ -192,10 +133,20 @@ def replay_all(ticks, cfg: Config, main: ResolverConfig) -> dict:
     return out
 
 
-def run_experiment(cfg: Config, out: Path, progress_factory=None) -> dict:
-    """The whole job; returns the flat metrics dict that is also written to ``metrics.json``."""
+def run_experiment(cfg: Config, out: Path, progress_factory=None, force: bool = False) -> dict:
+    """The whole job; returns the flat metrics dict that is also written to ``metrics.json``.
+
+    Everything is built and checked first (:func:`preflight`); ``force`` reuses nothing.
+    """
+    preflight(cfg)
     out.mkdir(parents=True, exist_ok=True)
+    with mujoco_log(out / "mujoco.log"):
+        return _run_job(cfg, out, progress_factory, force)
+
+
+def _run_job(cfg: Config, out: Path, progress_factory, force: bool) -> dict:
     main = cfg.resolver
+    key = config_hash(cfg)
     started = time.time()
     manifest = {
         "stc": __version__,
@@ -203,21 +154,25 @@ def run_experiment(cfg: Config, out: Path, progress_factory=None) -> dict:
         "platform": platform.platform(),
         "scenario": cfg.scenario.name,
         "resolver": main.label,
+        "config_hash": key,
         "status": "running",
     }
     metrics: dict = {"reused_runs": []}
     try:
         # the main run and its replay are reused together (the replay needs the recorded ticks)
-        replay_path = out / "replay.json"
-        main_metrics = cached_run(out, main.label, cfg)
-        if main_metrics is not None and replay_path.exists():
+        backends = replay_backends(cfg.compare.replay, main.form)
+        main_metrics = None if force else cached_run(out, main.label, key)
+        replayed = None
+        if main_metrics is not None:
+            replayed = cached_replay(out, key, backends, main_metrics["log"])
+        if replayed is not None:
             metrics["reused_runs"].append(main.label)
-            replayed = json.loads(replay_path.read_text())
         else:
             pg = progress_factory(main.label) if progress_factory else None
             main_metrics, ticks = run_one(cfg, main, out, record=True, progress=pg)
             replayed = replay_all(ticks, cfg, main)
-            write_json_atomic(replay_path, replayed)
+            record = replay_record(replayed, key, backends, main_metrics["log"])
+            write_json_atomic(out / "replay.json", record)
         metrics.update(main_metrics)
         metrics.update(replayed)
         metrics["scenario"] = cfg.scenario.name
@@ -225,7 +180,7 @@ def run_experiment(cfg: Config, out: Path, progress_factory=None) -> dict:
         metrics["backend"] = main.backend or "none"
         for spec in cfg.compare.closed_loop:
             rcfg = resolver_from_spec(spec, main.rtol)
-            other = cached_run(out, rcfg.label, cfg)
+            other = None if force else cached_run(out, rcfg.label, key)
             if other is None:
                 pg = progress_factory(rcfg.label) if progress_factory else None
                 other, _ = run_one(cfg, rcfg, out, record=False, progress=pg)
@@ -234,17 +189,14 @@ def run_experiment(cfg: Config, out: Path, progress_factory=None) -> dict:
             for k, v in other.items():
                 metrics[f"{rcfg.label}/{k}"] = v
         write_json_atomic(out / "metrics.json", metrics)
-        from sim.plots import plot_runs
-
-        labels = [main.label, *cfg.compare.closed_loop]
-        manifest["plots"] = plot_runs(out, labels)
-        if cfg.scenario.controller in CONTROLLER_PLOTS:  # the paper's own figures
-            module, func = CONTROLLER_PLOTS[cfg.scenario.controller].split(":")
-            _, params_cls = controller_classes(cfg.scenario.controller)
-            params = build_dataclass(params_cls, cfg.controller, "controller")
-            plot = getattr(importlib.import_module(module), func)
-            manifest["plots"] += plot(out, labels, params)
+        manifest["plots"] = _plots(cfg, out, metrics)
         manifest["status"] = "aborted" if metrics.get("aborted") else "finished"
+    except (KeyboardInterrupt, Interrupted) as exc:  # files closed on the way out; say so
+        manifest["status"] = f"interrupted: {getattr(exc, 'signame', 'SIGINT')}"
+        raise
+    except StcError as exc:  # a known reason (disk full, a bad value met late)
+        manifest["status"] = f"failed: {type(exc).__name__}: {exc}"
+        raise
     except BaseException as exc:
         manifest["status"] = f"crashed: {type(exc).__name__}: {exc}"
         raise
@@ -253,6 +205,22 @@ def run_experiment(cfg: Config, out: Path, progress_factory=None) -> dict:
         manifest["metrics"] = metrics
         write_manifest(out, manifest)
     return metrics
+
+
+def _plots(cfg: Config, out: Path, metrics: dict) -> list[str]:
+    """The generic figures of every run, then the controller's own (needing a trajectory)."""
+    from sim.plots import plot_runs
+
+    labels = [cfg.resolver.label, *cfg.compare.closed_loop]
+    plots = plot_runs(out, labels)
+    ticks = [metrics.get("ticks", 0)] + [metrics.get(f"{lab}/ticks", 0) for lab in labels[1:]]
+    if cfg.scenario.controller in CONTROLLER_PLOTS and min(ticks) >= MIN_FIGURE_TICKS:
+        module, func = CONTROLLER_PLOTS[cfg.scenario.controller].split(":")
+        _, params_cls = controller_classes(cfg.scenario.controller)
+        params = build_dataclass(params_cls, cfg.controller, "controller")
+        plot = getattr(importlib.import_module(module), func)
+        plots += plot(out, labels, params)
+    return plots
 
 
 def metrics_table(metrics: dict, labels: list[str]) -> str:

@@ -9,10 +9,13 @@ which versions, the metrics) is written atomically when the run ends.
 
 from __future__ import annotations
 
+import contextlib
 import json
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
+import mujoco
 import numpy as np
 
 from stc.atomic import write_json_atomic
@@ -40,17 +43,31 @@ class RunLog:
     """Append-only tick log at ``path`` (``.jsonl``), opened on construction.
 
     Refuses to overwrite an existing log: earlier runs are never touched by a new one.
+    ``space_check`` (if given) is called after every ``check_every`` bytes written: a long run
+    must stop cleanly when the disk fills, not only be checked at its start.
     """
 
-    def __init__(self, path: str | Path, header: dict | None = None):
+    def __init__(
+        self,
+        path: str | Path,
+        header: dict | None = None,
+        space_check: Callable[[], None] | None = None,
+        check_every: int = 2**20,
+    ):
         self.path = Path(path)
         self.path.parent.mkdir(parents=True, exist_ok=True)
         self._fh = open(self.path, "x", encoding="utf-8")  # noqa: SIM115 - closed in close()
+        self._space_check, self._check_every, self._unchecked = space_check, check_every, 0
         self.write({"format": FORMAT, **(header or {})})
 
     def write(self, record: dict) -> None:
-        self._fh.write(json.dumps(_plain(record), separators=(",", ":"), allow_nan=True) + "\n")
+        line = json.dumps(_plain(record), separators=(",", ":"), allow_nan=True) + "\n"
+        self._fh.write(line)
         self._fh.flush()
+        self._unchecked += len(line)
+        if self._space_check is not None and self._unchecked >= self._check_every:
+            self._unchecked = 0
+            self._space_check()
 
     def close(self) -> None:
         if not self._fh.closed:
@@ -94,3 +111,19 @@ def columns(records: list[dict], key: str) -> np.ndarray:
 def write_manifest(folder: str | Path, manifest: dict) -> Path:
     """``manifest.json`` in ``folder``, written atomically."""
     return write_json_atomic(Path(folder) / "manifest.json", _plain(manifest))
+
+
+@contextlib.contextmanager
+def mujoco_log(path: Path):
+    """MuJoCo's warning log goes to ``path`` for the ``with`` block (not ``MUJOCO_LOG.TXT`` in
+    whatever the working directory is); the previous setting is restored after."""
+    config = mujoco.MjLogConfig.get()
+    previous = config.logfile
+    config.logfile = str(path)
+    config.set()
+    try:
+        yield path
+    finally:
+        config = mujoco.MjLogConfig.get()
+        config.logfile = previous
+        config.set()

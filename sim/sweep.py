@@ -12,8 +12,10 @@ A sweep file names a base config and the keys to vary::
 
 Each point is one ``stc run`` in ``OUT/points/<id>/`` whose ``result.json`` is written
 atomically when the point ends (metrics, or the error that stopped it): a failed point is
-recorded and the sweep goes on; a second call skips every point that has a result. The
-table of all points is ``sweep.csv``; plots show each metric against each swept key.
+recorded and the sweep goes on; a second call skips every point that has a result. A point's id
+hashes its whole config (base file, fixed and varied keys) and the stc version, so a changed
+config makes new points, never reuses old numbers. The table of all points is ``sweep.csv``;
+plots show each metric against each swept key.
 """
 
 from __future__ import annotations
@@ -30,36 +32,68 @@ from pathlib import Path
 
 import numpy as np
 
+from stc import __version__
 from stc.atomic import write_json_atomic
-from stc.errors import ConfigError
+from stc.errors import ConfigError, Interrupted, OutOfSpace
+
+
+def _table(data: dict, key: str, where: str) -> dict:
+    value = data.get(key, {})
+    if not isinstance(value, dict):
+        raise ConfigError(where, f"must be a table, got {type(value).__name__} {value!r}")
+    return value
+
+
+def _int(sw: dict, key: str, default: int, lo: int) -> int:
+    value = sw.get(key, default)
+    if isinstance(value, bool) or not isinstance(value, int) or value < lo:
+        raise ConfigError(f"sweep.{key}", f"must be an integer >= {lo}, got {value!r}")
+    return value
 
 
 def load_sweep(path: Path) -> dict:
     """The sweep file, checked: base config, mode, the varied keys and the fixed ones."""
     if not path.is_file():
         raise ConfigError("SWEEP", f"no such file {str(path)!r}")
-    data = tomllib.loads(path.read_text())
+    try:
+        data = tomllib.loads(path.read_text())
+    except tomllib.TOMLDecodeError as exc:
+        raise ConfigError(str(path), f"not valid TOML: {exc}") from exc
     unknown = set(data) - {"base", "sweep"}
     if unknown:
         raise ConfigError(sorted(unknown)[0], "unknown key; valid keys: ['base', 'sweep']")
-    if "base" not in data:
-        raise ConfigError("base", "a sweep needs a base config")
+    if not isinstance(data.get("base"), str):
+        raise ConfigError("base", f"a sweep needs a base config file, got {data.get('base')!r}")
     base = (path.parent / data["base"]).resolve()
     if not base.is_file():
         raise ConfigError("base", f"no such config {str(base)!r}")
-    sw = data.get("sweep", {})
+    sw = _table(data, "sweep", "sweep")
     unknown = set(sw) - {"mode", "grid", "set", "samples", "seed"}
     if unknown:
         raise ConfigError(f"sweep.{sorted(unknown)[0]}", "unknown key")
     mode = sw.get("mode", "grid")
     if mode not in ("grid", "random"):
         raise ConfigError("sweep.mode", f"must be 'grid' or 'random', got {mode!r}")
-    grid = sw.get("grid", {})
+    grid = _table(sw, "grid", "sweep.grid")
     for k, v in grid.items():
         if not isinstance(v, list) or not v:
             raise ConfigError(f"sweep.grid.{k}", f"needs a non-empty list of values, got {v!r}")
-    return {"base": base, "mode": mode, "grid": grid, "set": sw.get("set", {}),
-            "samples": int(sw.get("samples", 10)), "seed": int(sw.get("seed", 0))}  # fmt: skip
+    return {"base": base, "mode": mode, "grid": grid, "set": _table(sw, "set", "sweep.set"),
+            "samples": _int(sw, "samples", 10, 1), "seed": _int(sw, "seed", 0, 0)}  # fmt: skip
+
+
+def _config_key(sweep: dict, params: dict) -> str:
+    """The point's whole config (base file, fixed and varied keys) and the stc version, hashed:
+    a point is reused only if nothing that shapes it changed."""
+    from sim.run_folder import config_hash
+    from stc.config import load_config
+
+    overrides = [_override(k, v) for k, v in {**sweep["set"], **params}.items()]
+    try:
+        return config_hash(load_config(sweep["base"], overrides))
+    except ConfigError:  # the point will fail and say why; key it by its text
+        text = json.dumps([__version__, sweep["base"].read_text(), overrides], default=str)
+        return hashlib.sha256(text.encode()).hexdigest()[:16]
 
 
 def points(sweep: dict) -> list[dict]:
@@ -76,16 +110,31 @@ def points(sweep: dict) -> list[dict]:
     out = []
     for values in combos:
         params = dict(zip(keys, values, strict=True))
-        text = json.dumps(params, sort_keys=True, default=str)
+        key = _config_key(sweep, params)
+        text = json.dumps({"params": params, "config": key}, sort_keys=True, default=str)
         out.append({"id": hashlib.sha256(text.encode()).hexdigest()[:12], "params": params})
     return out
+
+
+def cached_result(out: Path, point: dict) -> dict | None:
+    """A point's ``result.json`` if whole and, for a run that ended, its log still there."""
+    path = out / "points" / point["id"] / "result.json"
+    try:
+        result = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return None
+    log = result.get("metrics", {}).get("log") if isinstance(result, dict) else None
+    if result.get("status") != "error" and not (path.parent / str(log)).is_file():
+        return None
+    print(f"stc: reusing point {point['id']} from {path}", file=sys.stderr)
+    return result
 
 
 def _override(key: str, value) -> str:
     return f"{key}={json.dumps(value)}"
 
 
-def run_point(base: str, fixed: dict, point: dict, out: str) -> dict:
+def run_point(base: str, fixed: dict, point: dict, out: str, force: bool = False) -> dict:
     """One point, in a worker: run it, write ``result.json`` atomically, return the result."""
     from sim.experiment import run_experiment
     from stc.config import load_config
@@ -96,8 +145,10 @@ def run_point(base: str, fixed: dict, point: dict, out: str) -> dict:
     result = {"id": point["id"], "params": point["params"]}
     try:
         overrides = [_override(k, v) for k, v in {**fixed, **point["params"]}.items()]
-        metrics = run_experiment(load_config(base, overrides), folder)
+        metrics = run_experiment(load_config(base, overrides), folder, force=force)
         result.update(status="aborted" if metrics.get("aborted") else "ok", metrics=metrics)
+    except (OutOfSpace, Interrupted):  # not the point's fault: no result, it runs again later
+        raise
     except Exception as exc:  # a failed point is recorded, the sweep goes on
         result.update(status="error", error=f"{type(exc).__name__}: {exc}",
                       traceback=traceback.format_exc(limit=5))  # fmt: skip
@@ -114,17 +165,20 @@ def _progress(done: int, total: int, failed: int) -> None:
     sys.stderr.flush()
 
 
-def run_sweep(path: Path, out: Path, scheduler: str | None = None, workers: int = 2) -> dict:
-    """Run every unfinished point on Dask (a LocalCluster, or the cluster at ``scheduler``)."""
+def run_sweep(
+    path: Path, out: Path, scheduler: str | None = None, workers: int = 2, force: bool = False
+) -> dict:
+    """Run every unfinished point on Dask (a LocalCluster, or the cluster at ``scheduler``);
+    ``force`` reruns every point."""
     from dask.distributed import Client, LocalCluster, as_completed
 
     sweep = load_sweep(path)
     design = points(sweep)
     results, todo = {}, []
     for p in design:
-        done = out / "points" / p["id"] / "result.json"
-        if done.exists():
-            results[p["id"]] = json.loads(done.read_text())
+        done = None if force else cached_result(out, p)
+        if done is not None:
+            results[p["id"]] = done
         else:
             todo.append(p)
     reused = len(results)
@@ -138,7 +192,7 @@ def run_sweep(path: Path, out: Path, scheduler: str | None = None, workers: int 
     try:
         failed = sum(r["status"] != "ok" for r in results.values())
         _progress(len(results), len(design), failed)
-        futures = [client.submit(run_point, str(sweep["base"]), sweep["set"], p, str(out),
+        futures = [client.submit(run_point, str(sweep["base"]), sweep["set"], p, str(out), force,
                                  key=f"point-{p['id']}", pure=False) for p in todo]  # fmt: skip
         for fut in as_completed(futures):
             r = fut.result()
@@ -159,6 +213,16 @@ def run_sweep(path: Path, out: Path, scheduler: str | None = None, workers: int 
         "executed": len(todo),
         "reused": reused,
         "failed": sum(r["status"] != "ok" for r in rows),
+        "failures": [
+            {
+                "id": r["id"],
+                "params": r["params"],
+                "status": r["status"],
+                "error": r.get("error") or r.get("metrics", {}).get("aborted", ""),
+            }
+            for r in rows
+            if r["status"] != "ok"
+        ],  # fmt: skip
         "table": table,
         "plots": plots,
     }

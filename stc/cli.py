@@ -7,36 +7,19 @@ later, ``sim``); it imports them lazily so that ``stc --help`` stays fast.
 from __future__ import annotations
 
 import argparse
-import os
-import shutil
+import signal
 import sys
+import threading
 from pathlib import Path
 
 from stc.atomic import write_json_atomic
-from stc.errors import StcError
-
-#: refuse to start with less free space than this under --out (a 40 s 000 run writes ~10 MiB)
-MIN_FREE_MB = 50
+from stc.errors import Interrupted, StcError
+from stc.outdir import locked, out_dir
 
 
-def _out_dir(path: str) -> Path:
-    """The output folder, created and checked writable before any work starts."""
-    out = Path(path)
-    try:
-        out.mkdir(parents=True, exist_ok=True)
-        probe = out / ".stc-write-probe"
-        probe.write_text("")
-        probe.unlink()
-    except OSError as exc:
-        raise StcError(f"--out {str(out)!r}: not writable ({exc.strerror})") from exc
-    free_mb = shutil.disk_usage(out).free / 2**20
-    need_mb = float(os.environ.get("STC_MIN_FREE_MB", MIN_FREE_MB))
-    if free_mb < need_mb:
-        raise StcError(
-            f"--out {str(out)!r}: {free_mb:.0f} MiB free, a run needs {need_mb:.0f} MiB "
-            "(set STC_MIN_FREE_MB to change the bound)"
-        )
-    return out
+def _out(path: str):
+    """``--out`` checked (writable, room, not empty) and locked for the whole command."""
+    return locked(out_dir(path))
 
 
 def cmd_backends(args) -> int:
@@ -56,16 +39,22 @@ def cmd_backends(args) -> int:
         print(f"  {name:24s} experimental, not certified: {why}")
     for name, extra in data["missing"].items():
         print(f"  {name:24s} missing (pip install {extra})")
-    write_json_atomic(_out_dir(args.out) / "backends.json", data)
+    with _out(args.out) as out:
+        write_json_atomic(out / "backends.json", data)
     return 0
 
 
 def cmd_equiv(args) -> int:
-    from solvers.equivalence import format_table, passes, run_equivalence, stderr_progress
     from stc.config import load_config
 
-    out = _out_dir(args.out)
     cfg = load_config(args.config, args.set)
+    with _out(args.out) as out:
+        return _equiv(args, cfg, out)
+
+
+def _equiv(args, cfg, out: Path) -> int:
+    from solvers.equivalence import format_table, passes, run_equivalence, stderr_progress
+
     draws = args.draws if args.draws is not None else cfg.equiv.draws
     seed = args.seed if args.seed is not None else cfg.equiv.seed
     tol = args.tolerance if args.tolerance is not None else cfg.equiv.tolerance
@@ -91,9 +80,11 @@ def cmd_run(args) -> int:
     from solvers.equivalence import stderr_progress
     from stc.config import load_config
 
-    out = _out_dir(args.out)
     cfg = load_config(args.config, args.set)
-    metrics = run_experiment(cfg, out, progress_factory=lambda label: stderr_progress(label))
+    with _out(args.out) as out:
+        metrics = run_experiment(
+            cfg, out, progress_factory=lambda label: stderr_progress(label), force=args.force
+        )
     labels = [cfg.resolver.label, *cfg.compare.closed_loop]
     print(metrics_table(metrics, labels))
     print(f"wrote {out / 'metrics.json'}, logs, plots and manifest.json")
@@ -106,8 +97,8 @@ def cmd_run(args) -> int:
 def cmd_bench(args) -> int:
     from sim.bench_run import run_bench
 
-    out = _out_dir(args.out)
-    data = run_bench(out, quick=args.quick)
+    with _out(args.out) as out:
+        data = run_bench(out, quick=args.quick)
     nan = float("nan")
     head = f"{'case':10s} {'resolver':28s} {'n':>3s} {'lv':>3s} {'median_us':>10s} {'p99_us':>9s}"
     print(head + f" {'best_rep':>9s}")  # best_rep: the quietest repeat's median
@@ -152,27 +143,39 @@ def cmd_design(args) -> int:
             print(f"#   {k:18s} {v:7.3g} rad/s")
     for w in d2.warnings:
         print(f"# WARNING: {w}")
-    if args.out:
-        write_json_atomic(
-            _out_dir(args.out) / "design.json",
-            {
-                "000": {"values": d.values, "bandwidths": d.bandwidths, "warnings": d.warnings},
-                "000_paper_check": notes,
-                "002": {"bandwidths": d2.bandwidths, "warnings": d2.warnings},
-            },
-        )
+    if args.out is not None:
+        with _out(args.out) as out:
+            write_json_atomic(
+                out / "design.json",
+                {
+                    "000": {"values": d.values, "bandwidths": d.bandwidths, "warnings": d.warnings},
+                    "000_paper_check": notes,
+                    "002": {"bandwidths": d2.bandwidths, "warnings": d2.warnings},
+                },
+            )
     return 0
 
 
 def cmd_sweep(args) -> int:
     from sim.sweep import run_sweep
 
-    out = _out_dir(args.out)
-    s = run_sweep(Path(args.sweep), out, scheduler=args.scheduler, workers=args.workers)
+    with _out(args.out) as out:
+        s = run_sweep(
+            Path(args.sweep), out, scheduler=args.scheduler, workers=args.workers, force=args.force
+        )
     print(
         f"{s['points']} points: {s['executed']} run now, {s['reused']} reused, "
         f"{s['failed']} failed; wrote {out / s['table']} and {len(s['plots'])} plots"
     )
+    for f in s["failures"]:
+        print(f"stc: point {f['id']} {f['params']}: {f['status']}: {f['error']}", file=sys.stderr)
+    if s["failed"] and not args.allow_partial:  # a partial sweep is not a result by default
+        print(
+            f"stc: error: {s['failed']} of {s['points']} points failed (see {out / s['table']}); "
+            "--allow-partial accepts a partial sweep",
+            file=sys.stderr,
+        )
+        return 1
     return 0
 
 
@@ -201,6 +204,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.add_argument("config", help="a TOML config, e.g. examples/configs/polishing_sawyer.toml")
     r.add_argument("--set", action="append", default=[], help="override a config key=value")
     r.add_argument("--out", default="out", help="folder for metrics.json, logs and plots")
+    r.add_argument("--force", action="store_true", help="rerun everything, reuse nothing")
     r.set_defaults(func=cmd_run)
 
     bn = sub.add_parser("bench", help="solver latency, control ticks, scaling and peers")
@@ -222,17 +226,43 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sw.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes")
     sw.add_argument("--out", default="out", help="folder for points/, sweep.csv and plots")
+    sw.add_argument("--force", action="store_true", help="rerun every point, reuse nothing")
+    sw.add_argument(
+        "--allow-partial", action="store_true", help="exit 0 even if some points failed"
+    )
     sw.set_defaults(func=cmd_sweep)
     return p
 
 
+#: signals that stop a command like Ctrl-C does: files closed, manifest written, exit non-zero
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+
+def _raise_interrupted(signum, frame) -> None:
+    for sig in STOP_SIGNALS:  # a second signal must not cut the cleanup (SIGKILL still works)
+        signal.signal(sig, signal.SIG_IGN)
+    raise Interrupted(signal.Signals(signum).name, signum)
+
+
 def main(argv=None) -> int:
     args = build_parser().parse_args(argv)
+    handlers = {}
+    if threading.current_thread() is threading.main_thread():
+        handlers = {sig: signal.signal(sig, _raise_interrupted) for sig in STOP_SIGNALS}
     try:
         return args.func(args)
+    except Interrupted as exc:
+        print(f"stc: {exc}", file=sys.stderr)
+        return 128 + exc.signum  # the shell's convention for a command ended by a signal
+    except KeyboardInterrupt:
+        print("stc: interrupted by SIGINT", file=sys.stderr)
+        return 128 + signal.SIGINT
     except StcError as exc:
         print(f"stc: error: {exc}", file=sys.stderr)
         return 2
+    finally:
+        for sig, old in handlers.items():
+            signal.signal(sig, old)
 
 
 if __name__ == "__main__":

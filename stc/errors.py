@@ -60,3 +60,31 @@ class RunAborted(StcError, RuntimeError):
 class CompileError(StcError, RuntimeError):
     """The C compiler is missing or rejected generated source (stc.codegen); carries its
     message."""
+
+
+class OutputLocked(StcError, RuntimeError):
+    """Another stc command holds the ``--out`` folder: two commands writing one folder would mix
+    their files (one renaming the other's open log)."""
+
+    def __init__(self, folder: str, pid: int | None):
+        self.folder = folder
+        self.pid = pid
+        holder = f"process {pid}" if pid is not None else "another process (pid not yet written)"
+        super().__init__(
+            f"--out {folder!r} is in use by {holder}; wait for it to end or use another --out"
+        )
+
+
+class OutOfSpace(StcError, OSError):
+    """Less free space under ``--out`` than the bound ``STC_MIN_FREE_MB``, before or during a
+    run."""
+
+
+class Interrupted(StcError):
+    """The command was stopped by a signal (SIGTERM, SIGHUP); its files were closed and its
+    manifest written with status ``interrupted``."""
+
+    def __init__(self, signame: str, signum: int):
+        self.signame = signame
+        self.signum = signum
+        super().__init__(f"interrupted by {signame}")

@@ -2,6 +2,7 @@
 
 import csv
 import json
+import os
 import shutil
 import socket
 import subprocess
@@ -51,7 +52,7 @@ def rows(out):
 
 def test_localcluster_sweep_records_failures_and_resumes(sweep_file, tmp_path):
     out = tmp_path / "out"
-    assert main(["sweep", str(sweep_file), "--out", str(out)]) == 0
+    assert main(["sweep", str(sweep_file), "--allow-partial", "--out", str(out)]) == 0
     table = rows(out)
     assert len(table) == 4
     assert sum(r["status"] == "error" for r in table) == 2  # recorded, the sweep went on
@@ -61,7 +62,7 @@ def test_localcluster_sweep_records_failures_and_resumes(sweep_file, tmp_path):
     # as if killed midway: one finished point lost its result
     victim = next(p for p in (out / "points").iterdir() if (p / "result.json").exists())
     (victim / "result.json").unlink()
-    assert main(["sweep", str(sweep_file), "--out", str(out)]) == 0
+    assert main(["sweep", str(sweep_file), "--allow-partial", "--out", str(out)]) == 0
     again = json.loads((out / "sweep.json").read_text())
     assert again["executed"] == 1 and again["reused"] == 3  # only the unfinished point re-ran
     assert [r["id"] for r in rows(out)] == [r["id"] for r in table]
@@ -75,7 +76,7 @@ def _free_port():
 
 def test_a_separately_started_scheduler_gives_the_same_table(sweep_file, tmp_path):
     local = tmp_path / "local"
-    assert main(["sweep", str(sweep_file), "--out", str(local)]) == 0
+    assert main(["sweep", str(sweep_file), "--allow-partial", "--out", str(local)]) == 0
     bindir = Path(sys.executable).parent
     dask = shutil.which("dask", path=str(bindir)) or shutil.which("dask")
     if dask is None:
@@ -83,6 +84,10 @@ def test_a_separately_started_scheduler_gives_the_same_table(sweep_file, tmp_pat
     port = _free_port()
     addr = f"tcp://127.0.0.1:{port}"
     quiet = {"stdout": subprocess.DEVNULL, "stderr": subprocess.DEVNULL}
+    # the worker must import the code under test, not whatever checkout is installed
+    repo = str(Path(__file__).resolve().parents[1])
+    pythonpath = os.pathsep.join(p for p in (repo, os.environ.get("PYTHONPATH")) if p)
+    quiet["env"] = {**os.environ, "PYTHONPATH": pythonpath}
     sched = subprocess.Popen(
         [dask, "scheduler", "--host", "127.0.0.1", "--port", str(port), "--no-dashboard"], **quiet
     )
@@ -93,7 +98,8 @@ def test_a_separately_started_scheduler_gives_the_same_table(sweep_file, tmp_pat
             [dask, "worker", addr, "--nworkers", "1", "--nthreads", "1", "--no-dashboard"], **quiet
         )
         remote = tmp_path / "remote"
-        assert main(["sweep", str(sweep_file), "--scheduler", addr, "--out", str(remote)]) == 0
+        args = ["sweep", str(sweep_file), "--scheduler", addr, "--allow-partial"]
+        assert main([*args, "--out", str(remote)]) == 0
     finally:
         for p in (worker, sched):
             if p is not None:

@@ -1,0 +1,106 @@
+"""Everything one ``stc run`` builds, and the check that all of it can be built.
+
+:func:`preflight` builds each run's objects and every replay backend before any run starts, so
+that a bad plant, scene, controller, safety or ``[compare]`` value fails at once, before
+anything in ``--out`` is renamed or written (not after a long main run).
+"""
+
+from __future__ import annotations
+
+import contextlib
+
+from sim.plant import Plant, PlantConfig
+from sim.scenes import make_scene
+from solvers import available_backends, make_resolver
+from solvers.registry import cascade_resolver, compiled_cascades
+from solvers.replay import RecordingResolver
+from stc.config import Config, ResolverConfig, build_dataclass, resolver_from_spec
+from stc.controllers import controller_classes
+from stc.errors import ConfigError, SolverNotFound
+from stc.safety import SafetyConfig, SafetyMonitor
+
+#: the longest run accepted: the main run keeps every tick's hierarchy in memory for the replay
+#: and its log takes ~5 KiB a tick (250 000 ticks: ~1.2 GiB of log; 83 min at Ts = 20 ms)
+MAX_TICKS = 250_000
+
+
+def run_ticks(cfg: Config, Ts: float) -> int:
+    """Ticks of the run, checked: at least one and at most :data:`MAX_TICKS`."""
+    ticks = round(cfg.scenario.duration_s / Ts)
+    if not 1 <= ticks <= MAX_TICKS:
+        raise ConfigError(
+            "scenario.duration_s",
+            f"{cfg.scenario.duration_s:g} s at Ts = {Ts:g} s is {ticks:g} ticks; a run needs "
+            f"between 1 and {MAX_TICKS} ticks (memory for the replay, ~5 KiB of log a tick)",
+        )
+    return ticks
+
+
+def preflight(cfg: Config) -> None:
+    """Build every object the job needs (each run's plant, scene, controller, safety and
+    resolver; every replay backend) so that a bad config fails before anything in ``--out``
+    is renamed or written, not after the main run."""
+    main = cfg.resolver
+    plant = build_closed_loop(cfg, main)[0]
+    run_ticks(cfg, plant.config.Ts)
+    for i, spec in enumerate(cfg.compare.closed_loop):
+        with _named(f"compare.closed_loop[{i}]"):
+            build_closed_loop(cfg, resolver_from_spec(spec, main.rtol))
+    for backend in replay_backends(cfg.compare.replay, main.form):
+        with _named("compare.replay"):
+            cascade_resolver(backend, rtol=main.rtol, form=main.form)
+
+
+@contextlib.contextmanager
+def _named(key: str):
+    """A backend that cannot be found, reported as the config key that asked for it."""
+    try:
+        yield
+    except SolverNotFound as exc:
+        raise ConfigError(key, str(exc)) from exc
+
+
+def build_closed_loop(cfg: Config, rcfg: ResolverConfig, record: bool = False):
+    """``(plant, controller, resolver, safety)`` of one run, as ``stc run`` builds them.
+
+    The resolver is wrapped in a :class:`RecordingResolver` (keeping every tick when
+    ``record``, for the replay through the other backends).
+    """
+    scene = make_scene(cfg.scenario.name, cfg.scene)
+    plant_cfg = build_dataclass(PlantConfig, {"seed": cfg.scenario.seed, **cfg.plant}, "plant")
+    if "tool" not in cfg.plant and hasattr(scene, "tool"):  # the scene's tool, unless overridden
+        plant_cfg.tool = scene.tool
+    plant = Plant(scene, plant_cfg)
+    inner = make_resolver(rcfg.method, **rcfg.resolver_options())
+    resolver = RecordingResolver(inner, keep=record)
+    cls, params_cls = controller_classes(cfg.scenario.controller)
+    params = build_dataclass(params_cls, cfg.controller, "controller")
+    controller = cls(plant.robot, params, resolver, plant_cfg.Ts)
+    if rcfg.compiled_tick:
+        controller = _compiled(controller, cfg.scenario.controller)
+    q0 = getattr(controller, "initial_q", None)  # a controller may start at its paper's q(0)
+    if q0 is not None:
+        plant.reset(q0)
+    safety = SafetyMonitor(
+        plant.robot, build_dataclass(SafetyConfig, cfg.safety, "safety"), plant_cfg.Ts
+    )
+    return plant, controller, resolver, safety
+
+
+def _compiled(controller, name: str):
+    """The C export of the controller's tick (stc.codegen): only 000 has one."""
+    if name != "surface_treatment":
+        raise ConfigError(
+            "resolver.compiled_tick",
+            f"only the surface_treatment controller (000) has a C export, got {name!r}",
+        )
+    from stc.codegen.compiled_tick import CompiledTick000
+
+    return CompiledTick000(controller)
+
+
+def replay_backends(spec: list[str], form: str = "reduced") -> list[str]:
+    if spec != ["all"]:
+        return list(spec)
+    compiled = compiled_cascades() if form == "reduced" else []  # they pose the reduced form
+    return available_backends() + compiled
