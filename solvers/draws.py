@@ -12,15 +12,28 @@ Each profile makes one kind of trouble on purpose:
   the rank decision itself away from a razor's edge).
 
 Sizes: 7 to 60 variables, 2 to 8 levels.
+
+The ``scaled`` profile set (``stc equiv --profile scaled``) takes the same draws and multiplies
+each level (its rows and right-hand side) by a factor of its own, ``10^k`` with ``k`` drawn in
+``[-12, 12]``: the lexicographic answer does not change, so every resolver must give the answer
+it gives unscaled, or report a failure -- never a wrong ``x`` marked solved.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
+from stc.errors import InputValueError
 from stc.hierarchy import Hierarchy, Level, Task
 
 PROFILES = ("full_rank", "deficient_free", "deficient_linked", "switching", "near_singular")
+#: ``stc equiv --profile NAME``: the draws of each check, in turn
+PROFILE_SETS = {
+    "default": PROFILES,
+    "scaled": tuple(f"scaled:{p}" for p in PROFILES),
+}
+#: the decades a ``scaled`` draw multiplies each level by
+SCALE_DECADES = (-12, 12)
 
 
 def _with_singular_values(rng, m: int, n: int, s: np.ndarray) -> np.ndarray:
@@ -53,9 +66,11 @@ def _level_rows(rng, profile: str, m: int, n: int, above: list[np.ndarray], rtol
 
 
 def draw_hierarchy(rng: np.random.Generator, profile: str, rtol: float = 1e-2) -> Hierarchy:
-    """One random hierarchy of the given profile."""
+    """One random hierarchy of the given profile (``scaled:NAME``: NAME's, levels scaled)."""
+    if profile.startswith("scaled:") and profile[7:] in PROFILES:
+        return scale_levels(rng, draw_hierarchy(rng, profile[7:], rtol))
     if profile not in PROFILES:
-        raise ValueError(f"unknown profile {profile!r}; choose one of {PROFILES}")
+        raise InputValueError(f"unknown profile {profile!r}; choose one of {PROFILES}")
     n = int(rng.integers(7, 61))
     n_levels = int(rng.integers(2, 9))
     # rows per level: mostly fewer than n in total, sometimes more (the last levels then have no
@@ -82,6 +97,17 @@ def draw_hierarchy(rng: np.random.Generator, profile: str, rtol: float = 1e-2) -
             levels.append(Level(tasks))
         else:
             levels.append(Level([Task(A, b, f"level{i}")]))
+    return Hierarchy(levels)
+
+
+def scale_levels(rng: np.random.Generator, h: Hierarchy, decades=SCALE_DECADES) -> Hierarchy:
+    """``h`` with each level's rows and right-hand side multiplied by ``10^k``, ``k`` an integer
+    drawn in ``decades`` per level (one factor per level: the lexicographic answer is kept)."""
+    levels = []
+    for lv in h.levels:
+        c = 10.0 ** int(rng.integers(decades[0], decades[1] + 1))
+        tasks = [Task(t.A * c, t.b * c, t.name, switching=t.switching) for t in lv.tasks]
+        levels.append(Level(tasks, name=lv.name))
     return Hierarchy(levels)
 
 

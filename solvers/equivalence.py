@@ -14,10 +14,12 @@ from collections.abc import Callable, Iterable
 
 import numpy as np
 
-from solvers.draws import PROFILES, draw_hierarchy, relative_disagreement
+from solvers.draws import PROFILE_SETS, draw_hierarchy, relative_disagreement
 from solvers.pinv import PinvResolver
 from solvers.qp import available
 from solvers.registry import COMPILED_CASCADES, cascade_resolver, compiled_cascades
+from stc.errors import ConfigError
+from stc.validate import int_option
 
 
 def resolver_key(backend: str, form: str) -> str:
@@ -31,14 +33,28 @@ def run_equivalence(
     backends: Iterable[str] | None = None,
     forms: Iterable[str] = ("reduced", "frozen"),
     progress: Callable[[int, int], None] | None = None,
+    profile: str = "default",
 ) -> dict:
-    """Run ``draws`` seeded hierarchies (profiles in turn) through pinv and every backend.
+    """Run ``draws`` seeded hierarchies (the profiles of ``profile`` in turn, see
+    :data:`solvers.draws.PROFILE_SETS`) through pinv and every backend.
 
     Returns a dict ``{key: {"draws", "failures", "max_rel", "median_rel", "max_rel_truncated",
     "truncated_draws", "median_solve_us", "worst_profile", "first_failure"}}``.
+
+    Raises:
+        ConfigError: no draw, a negative seed, an unknown profile, or no resolver to check (a
+            check of nothing would pass whatever the resolvers do).
     """
+    int_option("equiv.draws", draws, 1)
+    int_option("equiv.seed", seed, 0)
+    if profile not in PROFILE_SETS:
+        raise ConfigError(
+            "equiv.profile", f"must be one of {sorted(PROFILE_SETS)}, got {profile!r}"
+        )
+    profiles = PROFILE_SETS[profile]
     rng = np.random.default_rng(seed)
     backends = list(backends) if backends is not None else available() + compiled_cascades()
+    forms = list(forms)
     pinv = PinvResolver(rtol=rtol)
     exact = PinvResolver(rtol=0.0)
     resolvers = {  # a compiled cascade solves the reduced form only
@@ -47,6 +63,12 @@ def run_equivalence(
         for f in forms
         if f == "reduced" or b not in COMPILED_CASCADES
     }
+    if not resolvers:
+        raise ConfigError(
+            "equiv.backend",
+            f"no resolver to check for backends {backends} and forms {forms} (a compiled cascade "
+            "solves the reduced form only)",
+        )
     rel: dict[str, list[float]] = {k: [] for k in resolvers}
     rel_trunc: dict[str, list[float]] = {k: [] for k in resolvers}
     times: dict[str, list[float]] = {k: [] for k in resolvers}
@@ -55,8 +77,8 @@ def run_equivalence(
     worst_profile: dict[str, tuple[float, str]] = {k: (0.0, "") for k in resolvers}
     n_trunc = 0
     for d in range(draws):
-        profile = PROFILES[d % len(PROFILES)]
-        h = draw_hierarchy(rng, profile, rtol)
+        kind = profiles[d % len(profiles)]
+        h = draw_hierarchy(rng, kind, rtol)
         ref = pinv.solve(h).x
         truncated = relative_disagreement(exact.solve(h).x, ref) > 1e-6
         n_trunc += truncated
@@ -64,7 +86,7 @@ def run_equivalence(
             sol = r.solve(h)
             if not sol.found:
                 failures[key] += 1
-                first_failure.setdefault(key, f"draw {d} ({profile}): {sol.message}")
+                first_failure.setdefault(key, f"draw {d} ({kind}): {sol.message}")
                 continue
             e = relative_disagreement(sol.x, ref)
             rel[key].append(e)
@@ -72,7 +94,7 @@ def run_equivalence(
             if truncated:
                 rel_trunc[key].append(e)
             if e > worst_profile[key][0]:
-                worst_profile[key] = (e, profile)
+                worst_profile[key] = (e, kind)
         if progress:
             progress(d + 1, draws)
     out = {}

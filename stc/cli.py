@@ -7,6 +7,7 @@ later, ``sim``); it imports them lazily so that ``stc --help`` stays fast.
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import signal
 import sys
 import threading
@@ -55,9 +56,12 @@ def cmd_equiv(args) -> int:
 def _equiv(args, cfg, out: Path) -> int:
     from solvers.equivalence import format_table, passes, run_equivalence, stderr_progress
 
-    draws = args.draws if args.draws is not None else cfg.equiv.draws
-    seed = args.seed if args.seed is not None else cfg.equiv.seed
-    tol = args.tolerance if args.tolerance is not None else cfg.equiv.tolerance
+    # the command line's values pass the config's own checks (draws >= 1, seed >= 0, tolerance
+    # finite in [0, 1]: a check with no draw or an infinite tolerance cannot fail)
+    given = {"draws": args.draws, "seed": args.seed, "tolerance": args.tolerance}
+    equiv = dataclasses.replace(cfg.equiv, **{k: v for k, v in given.items() if v is not None})
+    equiv.validate()
+    draws, seed, tol = equiv.draws, equiv.seed, equiv.tolerance
     forms = ("reduced", "frozen") if args.form == "both" else (args.form,)
     results = run_equivalence(
         draws=draws,
@@ -66,12 +70,20 @@ def _equiv(args, cfg, out: Path) -> int:
         backends=args.backend or None,
         forms=forms,
         progress=stderr_progress("equiv"),
+        profile=args.profile,
     )
     print(format_table(results, tol))
     ok = all(passes(e, tol) for e in results.values())
-    data = {"tolerance": tol, "seed": seed, "rtol": cfg.resolver.rtol, "backends": results}
+    data = {
+        "tolerance": tol,
+        "seed": seed,
+        "rtol": cfg.resolver.rtol,
+        "profile": args.profile,
+        "backends": results,
+    }
     write_json_atomic(out / "equiv.json", data)
-    print(f"{len(results)} resolvers, tolerance {tol:.0e}: {'all agree' if ok else 'DISAGREEMENT'}")
+    verdict = "all agree" if ok else "DISAGREEMENT"
+    print(f"{len(results)} resolvers, profile {args.profile}, tolerance {tol:.0e}: {verdict}")
     return 0 if ok else 1
 
 
@@ -194,6 +206,13 @@ def build_parser() -> argparse.ArgumentParser:
     e.add_argument("--backend", action="append", help="only this backend (repeatable)")
     e.add_argument(
         "--form", choices=("reduced", "frozen", "both"), default="reduced", help="cascade form"
+    )
+    e.add_argument(
+        "--profile",
+        choices=("default", "scaled"),
+        default="default",
+        help="the draws: default (five kinds of trouble), scaled (the same, each level x 10^k, "
+        "k in [-12, 12])",
     )
     e.add_argument("--config", default=None, help="a TOML config ([resolver] rtol, [equiv])")
     e.add_argument("--set", action="append", default=[], help="override a config key=value")
