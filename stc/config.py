@@ -256,7 +256,29 @@ def build_dataclass(cls, data: dict, prefix: str = ""):
             where = f"{prefix}.{key}" if prefix else key
             raise ConfigError(where, f"unknown key; valid keys here: {sorted(names)}")
     kwargs = {k: _coerce(f"{prefix}.{k}" if prefix else k, v, hints[k]) for k, v in data.items()}
-    return cls(**kwargs)
+    try:
+        return cls(**kwargs)
+    except ConfigError as exc:  # a dataclass's own check names its key from where it stands
+        full = qualify(prefix, exc.key)
+        if full == exc.key:
+            raise
+        raise type(exc)(full, exc.detail) from exc
+
+
+def qualify(prefix: str, key: str) -> str:
+    """The full dotted name of ``key`` checked inside the table ``prefix``: ``("controller.gains",
+    "gains.law") -> "controller.gains.law"``, ``("controller", "Kc") -> "controller.Kc"``; a key
+    already under ``prefix`` is kept."""
+    if not prefix or key == prefix or key.startswith(prefix + "."):
+        return key
+    if key.split(".")[0] in {f.name for f in dataclasses.fields(Config)}:
+        return key  # already named from the top of the file
+    parts = prefix.split(".")
+    for i in range(1, len(parts)):
+        tail = ".".join(parts[i:])
+        if key == tail or key.startswith(tail + "."):
+            return ".".join([*parts[:i], key])
+    return f"{prefix}.{key}"
 
 
 def parse_override(text: str) -> tuple[list[str], object]:

@@ -37,6 +37,7 @@ class ConfigError(StcError, ValueError):
 
     def __init__(self, key: str, message: str):
         self.key = key
+        self.detail = message  # the message without the key, to name the key in full higher up
         super().__init__(f"config key {key!r}: {message}")
 
 

@@ -63,3 +63,17 @@ def test_missing_file_and_bad_toml(tmp_path):
         load_config(tmp_path / "absent.toml")
     with pytest.raises(ConfigError, match="not valid TOML"):
         load_config(write(tmp_path, "[resolver\n"))
+
+
+def test_an_error_inside_a_nested_table_names_the_full_key():
+    from stc.config import build_dataclass, qualify
+    from stc.controllers import controller_classes
+
+    assert qualify("controller.gains", "gains.law") == "controller.gains.law"
+    assert qualify("controller", "Kc") == "controller.Kc"
+    assert qualify("plant", "plant.Ts") == "plant.Ts"
+    assert qualify("plant", "scenario.duration_s") == "scenario.duration_s"
+    _, params = controller_classes("surface_treatment")
+    with pytest.raises(ConfigError) as exc:
+        build_dataclass(params, {"gains": {"law": "nosuch"}}, "controller")
+    assert exc.value.key == "controller.gains.law" and "'nosuch'" in str(exc.value)
