@@ -39,7 +39,7 @@ import small_gicp
 from sim.scenes.panel import CurvedPanel
 from sim.scenes.sanding import SandingConfig, SandingScene
 from stc.errors import ConfigError
-from stc.rpy import rpy_to_matrix
+from stc.rotations import matrix_quat, rpy_to_matrix
 
 METHODS = ("PLANE_ICP", "ICP", "GICP")
 
@@ -207,15 +207,9 @@ class VisionSanding(SandingScene):
         d, _, n = self.panel.nearest(R.T @ (data.site_xpos[self._tip] - o))
         out["d_vision"] = np.array([d])
         out["n_vision"] = R @ n
-        out["panel_pose_vision"] = np.concatenate([o, _quat_of(R)])
+        out["panel_pose_vision"] = np.concatenate([o, matrix_quat(R)])
         out["vision_inliers"] = np.array([self.last.inlier_fraction])
         return out
-
-
-def _quat_of(R: np.ndarray) -> np.ndarray:
-    q = np.empty(4)
-    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R).ravel())
-    return q
 
 
 def bench(frames: int = 60, relocate: bool = True) -> dict:

@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from stc.analytic import tool_state_into
 from stc.errors import RobotModelError
-from stc.rpy import _rpy_from_quat, quat_to_rpy, rpy_rate_matrix, rpy_to_matrix  # noqa: F401
+from stc.rotations import rpy_from_quat
 from stc.validate import as_finite
 
 
@@ -263,7 +263,7 @@ class Robot:
     def _rpy(self) -> np.ndarray:
         # Python floats: arithmetic on numpy scalars costs several times more, same IEEE results
         quat = pin.Quaternion(self.data.oMf[self._fid["tool"]].rotation).coeffs()
-        return _rpy_from_quat(*quat.tolist())
+        return rpy_from_quat(*quat.tolist())
 
     def rpy(self, q) -> np.ndarray:
         """Roll-pitch-yaw of the tool, via its quaternion as in 000's pseudo-code."""

@@ -16,11 +16,12 @@ from sim.scenes.sanding import PanelMove
 from sim.vision import VisionSanding, VisionSandingConfig
 from stc.cli import main
 from stc.constraints import approach_constraint, boundary_constraint, superellipse
-from stc.controllers.cooperative_sanding import CooperativeSandingParams, quat_matrix
+from stc.controllers.cooperative_sanding import CooperativeSandingParams
 from stc.controllers.sanding_cycle import AutomaticCycle, CycleParams
 from stc.errors import ConfigError
 from stc.measurement import Command
 from stc.robots import get_robot
+from stc.rotations import quat_matrix
 
 CONFIGS = Path(__file__).parent.parent / "examples" / "configs"
 FAST = ["--set", "scenario.name=sanding", "--set", 'controller.sensing="true"']

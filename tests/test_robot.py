@@ -8,9 +8,10 @@ import pinocchio as pin
 import pytest
 
 from stc.errors import NonFiniteError, RobotModelError, ShapeError
-from stc.robot import DHRow, Robot, dh_fk, quat_to_rpy, rpy_to_matrix
+from stc.robot import DHRow, Robot, dh_fk
 from stc.robot_symbolic import rpy_from_matrix_sx
 from stc.robots import get_robot, kr6, puma560, robot_names, sawyer
+from stc.rotations import quat_to_rpy, rpy_to_matrix
 
 N_CONFIGS = 50
 H = 1e-6  # central differences: truncation ~H^2, round-off ~1e-16 / H

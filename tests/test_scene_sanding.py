@@ -13,7 +13,7 @@ from sim.scenes.sanding import PanelMove, SandingConfig, SandingScene
 from stc.config import build_dataclass
 from stc.errors import ConfigError
 from stc.measurement import Command
-from stc.rpy import rpy_to_matrix
+from stc.rotations import rpy_to_matrix
 
 NOISE = 1e-3  # m, the default depth noise
 

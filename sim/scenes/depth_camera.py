@@ -18,6 +18,7 @@ import mujoco
 import numpy as np
 
 from stc.errors import ConfigError
+from stc.rotations import matrix_quat
 from stc.validate import as_finite
 
 
@@ -111,9 +112,7 @@ class DepthCamera:
     @property
     def quat(self) -> np.ndarray:
         """World-from-camera rotation as a quaternion (w, x, y, z), for an MjSpec camera."""
-        q = np.empty(4)
-        mujoco.mju_mat2Quat(q, self.R.ravel())
-        return q
+        return matrix_quat(self.R)
 
     def cast(
         self,

@@ -30,7 +30,7 @@ from sim.scenes.operator import Guide, Operator, Push, Release, Weight, validate
 from sim.scenes.panel import CurvedPanel
 from stc.errors import ConfigError
 from stc.robots.kr6 import D_TOOL
-from stc.rpy import rpy_to_matrix
+from stc.rotations import rpy_quat
 from stc.validate import as_finite, require
 
 ROBOT_GROUP = 0  # arm_spec leaves the arm's geoms in MuJoCo's default group
@@ -50,7 +50,7 @@ class PanelMove:
     """Move the panel, from wherever it is at ``t_start``, to a pose reached at ``t_end``.
 
     The path is a smoothstep in position and a slerp in orientation (someone carrying the door);
-    ``rpy`` is roll-pitch-yaw ``Rx Ry Rz`` (stc.rpy), rad.
+    ``rpy`` is roll-pitch-yaw ``Rx Ry Rz`` (stc.rotations), rad.
     """
 
     t_start: float
@@ -127,12 +127,6 @@ class SandingConfig:
         return (*self.weights, *self.pushes, *self.guides, *self.releases)
 
 
-def _quat(rpy) -> np.ndarray:
-    q = np.empty(4)
-    mujoco.mju_mat2Quat(q, rpy_to_matrix(rpy).ravel())
-    return q
-
-
 class SandingScene:
     """The cell of 002 for :class:`sim.plant.Plant` (the Scene protocol of ``sim.scenes.base``).
 
@@ -154,8 +148,10 @@ class SandingScene:
         self.geomgroup = np.zeros(6, dtype=np.uint8)
         self.geomgroup[[ROBOT_GROUP, PANEL_GROUP]] = 1  # what the cameras see
         self._pos0 = np.array(cfg.panel_pos, dtype=float)
-        self._quat0 = _quat(cfg.panel_rpy)
-        self._moves = [(mv, np.array(mv.pos, dtype=float), _quat(mv.rpy)) for mv in cfg.panel_moves]
+        self._quat0 = rpy_quat(cfg.panel_rpy)
+        self._moves = [
+            (mv, np.array(mv.pos, dtype=float), rpy_quat(mv.rpy)) for mv in cfg.panel_moves
+        ]
 
     # -- Scene protocol ----------------------------------------------------------------------
     def build(self, arm: ArmSpec) -> None:

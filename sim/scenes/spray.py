@@ -27,6 +27,7 @@ from sim.model import ArmSpec
 from stc.controllers.tracking_params import FLOWER_AMPLITUDE, FLOWER_CENTRE
 from stc.errors import ConfigError
 from stc.robots.puma560 import NOZZLE
+from stc.rotations import frame_quat
 
 VISUAL_GROUP = 3
 _PC_PLANES = ("plane_a", "plane_b", "plane_c", "plane_d")
@@ -107,14 +108,6 @@ class SprayConfig:
         return self
 
 
-def _frame_quat(normal, xaxis) -> np.ndarray:
-    """Quaternion of the frame with z along ``normal`` and x along ``xaxis`` (both unit)."""
-    z, x = np.asarray(normal, dtype=float), np.asarray(xaxis, dtype=float)
-    q = np.empty(4)
-    mujoco.mju_mat2Quat(q, np.column_stack([x, np.cross(z, x), z]).ravel())
-    return q
-
-
 class SprayScene:
     """The cell of 003 for :class:`sim.plant.Plant` (the Scene protocol of ``sim.scenes.base``).
 
@@ -169,7 +162,7 @@ class SprayScene:
                 name=name,
                 type=mujoco.mjtGeom.mjGEOM_PLANE,
                 pos=centre,
-                quat=_frame_quat(normal, xaxis),
+                quat=frame_quat(normal, xaxis),
                 size=[sx, sy, 0.05],
                 contype=0,
                 conaffinity=0,

@@ -35,6 +35,7 @@ from stc.filters import BackwardDifference
 from stc.hierarchy import Hierarchy, Level, Resolver, Task
 from stc.measurement import Command, Measurement
 from stc.robot import Robot
+from stc.rotations import quat_matrix, roll_pitch_of, wrap_angle
 from stc.smc import inequality_smc_task
 
 #: extras read for d, n and the workpiece pose (position, quaternion w x y z), per source
@@ -93,38 +94,12 @@ class CooperativeSandingParams:
             raise ConfigError("controller.sensing", f"must be one of {list(SENSING)}")
 
 
-def wrap(a):
-    """Angles to ``[-pi, pi)``."""
-    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
-
-
-def roll_pitch_of(n: np.ndarray) -> np.ndarray:
-    """Table 1 line 2: roll and pitch that point the tool z axis along ``n``.
-
-    With ``R = Rx(roll) Ry(pitch) Rz(yaw)`` the z column is ``[sin p, -sin r cos p,
-    cos r cos p]`` whatever the yaw, so ``p = asin(n_x)``, ``r = atan2(-n_y, n_z)``.
-    """
-    return np.array([math.atan2(-n[1], n[2]), math.asin(max(-1.0, min(1.0, n[0])))])
-
-
-def quat_matrix(quat) -> np.ndarray:
-    """Rotation matrix of a unit quaternion ``(w, x, y, z)``."""
-    w, x, y, z = np.asarray(quat, dtype=float) / np.linalg.norm(quat)
-    return np.array(
-        [
-            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
-            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
-            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
-        ]
-    )
-
-
 class AngleDifference(BackwardDifference):
     """Backward difference of angles, taken modulo 2 pi (roll crosses +-pi at home)."""
 
     def update(self, x) -> np.ndarray:
         x = np.array(x, dtype=float)
-        d = np.zeros_like(x) if self.prev is None else wrap(x - self.prev) / self.Ts
+        d = np.zeros_like(x) if self.prev is None else wrap_angle(x - self.prev) / self.Ts
         self.prev = x
         return d
 
@@ -187,7 +162,7 @@ class CooperativeSanding:
         o_ref = roll_pitch_of(n)  # line 2
         od_ref = self.do_ref.update(o_ref)  # line 8
         odd_ref = self.dd_oref.update(od_ref)  # line 9
-        e_o = wrap(o_ref - pose[3:5])  # line 12
+        e_o = wrap_angle(o_ref - pose[3:5])  # line 12
         ed_o = od_ref - pdot[3:5]  # line 13
         b2 = odd_ref + P.K_d2 * ed_o + P.K_p2 * e_o + np.sign(ed_o + P.K_p2 / P.K_d2 * e_o) * P.u2
         level2 = Task(J[3:5], b2, "orientation")  # eq. (19): A_2 = M_2 J
@@ -214,7 +189,7 @@ class CooperativeSanding:
             pd6 = np.concatenate([pd_ref, od_ref, [0.0]])
             pdd6 = np.concatenate([pdd_ref, odd_ref, [0.0]])
             e = p_ref - pose  # line 14
-            e[3:] = wrap(e[3:])
+            e[3:] = wrap_angle(e[3:])
             ed = pd6 - pdot  # line 15
             b3 = pdd6 + P.K_d3 * ed + P.K_p3 * e + np.sign(ed + P.K_p3 / P.K_d3 * e) * P.u3a
             level3 = Task(J, b3, "automatic")  # eq. (23)

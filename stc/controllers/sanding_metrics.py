@@ -23,8 +23,7 @@ import math
 import numpy as np
 
 from stc.constraints import superellipse
-from stc.controllers.cooperative_sanding import quat_matrix
-from stc.rpy import rpy_to_matrix
+from stc.rotations import quat_matrix, rpy_to_matrix
 
 
 def _col(records, key) -> np.ndarray | None:

@@ -32,7 +32,7 @@ from stc.gains import GainParams, SwitchingGain, chattering_band
 from stc.hierarchy import Hierarchy, Level, Resolver, Task
 from stc.measurement import Command, Measurement
 from stc.robot import Robot
-from stc.rpy import rpy_to_matrix
+from stc.rotations import rpy_to_matrix, wrap_angle
 from stc.smc import equality_smc_task
 
 H_ROWS = (2, 3, 4)  # 000 eq. (26): z, alpha, beta of [v; w] in the tool frame (contiguous)
@@ -68,10 +68,6 @@ class SurfaceTreatmentParams:
                 raise ConfigError(f"controller.{key}", f"must be >= 0, got {getattr(self, key)!r}")
         if not self.period > 0:
             raise ConfigError("controller.period", f"must be > 0, got {self.period!r}")
-
-
-def _wrap(a: np.ndarray) -> np.ndarray:
-    return (a + np.pi) % (2.0 * np.pi) - np.pi
 
 
 class SurfaceTreatment:
@@ -127,7 +123,7 @@ class SurfaceTreatment:
         pd_ref = self.d_ref.update(p_ref)  # pseudo-code line 4
         pdd_ref = self.dd_ref.update(pd_ref)  # pseudo-code line 5
         e = p_ref - pose
-        e[3:] = _wrap(e[3:])  # roll near +-pi at the Sawyer home: compare angles, not numbers
+        e[3:] = wrap_angle(e[3:])  # roll near +-pi at the Sawyer home: compare angles, not numbers
         pdd_c = pdd_ref + P.K_Tv * (pd_ref - J @ m.qd) + P.K_Tp * e  # 000 eq. (30)
         level2 = Task(J, pdd_c - Jdot @ m.qd, "tracking")  # 000 eq. (29)
         b3 = -P.K3v * m.qd + P.K3p * (self.q0 - m.q)  # 000 eq. (31)

@@ -1,0 +1,149 @@
+"""Every rotation helper of stc, once: roll-pitch-yaw, quaternions, angle wrapping.
+
+Convention: roll-pitch-yaw is ``R = Rx(roll) Ry(pitch) Rz(yaw)`` (000's pseudo-code: its rate
+matrix ``M`` is the one of this product). Quaternions come in two orders, named in each
+function: Pinocchio's ``(x, y, z, w)`` and MuJoCo's ``(w, x, y, z)``.
+
+The formulas were gathered here from the modules that used them, unchanged, so that every
+caller computes bit for bit what it did before; two helpers that look alike but round
+differently stay two functions (:func:`wrap_angle` is the only merge, of two identical copies).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from stc.errors import RobotModelError
+from stc.validate import as_finite
+
+#: the pseudo-code's gimbal-lock test on M33 and M23
+GIMBAL = 1e-6
+
+
+@njit(cache=True)
+def rpy_from_quat_into(x, y, z, w, out):  # pragma: no cover - compiled
+    """Roll-pitch-yaw of the unit quaternion ``(x, y, z, w)`` into ``out[0:3]``."""
+    m11, m12, m13 = 1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)
+    m21, m22, m23 = 2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)
+    m33 = 1 - 2 * (x * x + y * y)
+    if abs(m33) < GIMBAL and abs(m23) < GIMBAL:  # pitch = +-pi/2: roll and yaw not separable
+        out[0] = 0.0
+        out[1] = math.atan2(m13, m33)
+        out[2] = math.atan2(m21, m22)
+        return
+    roll = math.atan2(-m23, m33)
+    out[0] = roll
+    out[1] = math.atan2(m13, math.cos(roll) * m33 - math.sin(roll) * m23)
+    out[2] = math.atan2(-m12, m11)
+
+
+@njit(cache=True)
+def rate_inverse_into(roll, pitch, out):  # pragma: no cover - compiled
+    """``M^-1`` of ``omega = M d(rpy)/dt`` into ``out`` (3x3); ``det M = cos(pitch)``, so it is
+    non-finite at pitch = +-pi/2 (the gimbal lock)."""
+    cr, sr, cp, sp = math.cos(roll), math.sin(roll), math.cos(pitch), math.sin(pitch)
+    icp = 1.0 / cp if cp != 0.0 else math.inf
+    out[0, 0], out[0, 1], out[0, 2] = 1.0, sr * sp * icp, -cr * sp * icp
+    out[1, 0], out[1, 1], out[1, 2] = 0.0, cr, sr
+    out[2, 0], out[2, 1], out[2, 2] = 0.0, -sr * icp, cr * icp
+
+
+def rpy_from_quat(x: float, y: float, z: float, w: float) -> np.ndarray:
+    """Roll-pitch-yaw of the unit quaternion ``(x, y, z, w)``, unchecked (a control tick's)."""
+    out = np.empty(3)
+    rpy_from_quat_into(x, y, z, w, out)  # one compiled definition for numpy and numba callers
+    return out
+
+
+def quat_to_rpy(quat) -> np.ndarray:
+    """Roll-pitch-yaw from a quaternion ``(x, y, z, w)`` (000 section 7 pseudo-code).
+
+    The pseudo-code prints the diagonal entries ``M11 = 1 - 2(q1^2 + q3^2)`` and
+    ``M22 = 1 - 2(q1^2 + q2^2)``; with those ``M`` is not a rotation matrix, so the standard
+    ``1 - 2(q2^2 + q3^2)`` and ``1 - 2(q1^2 + q3^2)`` are used. The branches and the 1e-6
+    gimbal-lock test are the pseudo-code's. The quaternion is normalised first.
+    """
+    quat = as_finite("quat", quat, shape=(4,))
+    norm = float(np.linalg.norm(quat))
+    if norm < 1e-12:
+        raise RobotModelError(f"quat: expected a unit quaternion, got {quat!r}")
+    return rpy_from_quat(*(float(v) for v in quat / norm))
+
+
+def rpy_to_matrix(rpy) -> np.ndarray:
+    """Rotation ``Rx(roll) Ry(pitch) Rz(yaw)`` of a roll-pitch-yaw vector."""
+    r, p, y = as_finite("rpy", rpy, shape=(3,))
+    cr, sr, cp, sp, cy, sy = (f(v) for v in (r, p, y) for f in (math.cos, math.sin))
+    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
+    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
+    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
+    return rx @ ry @ rz
+
+
+def rpy_rate_matrix(rpy, inverse: bool = False) -> np.ndarray:
+    """``M`` with ``omega = M d(rpy)/dt`` (000 pseudo-code, Jacobian function, line 9).
+
+    With ``inverse=True``, the closed-form ``M^-1`` (``det M = cos(pitch)``): it is non-finite
+    at pitch = +-pi/2, the gimbal lock of roll-pitch-yaw.
+    """
+    r, p = float(rpy[0]), float(rpy[1])
+    if inverse:
+        out = np.empty((3, 3))
+        rate_inverse_into(r, p, out)
+        return out
+    cr, sr, cp, sp = math.cos(r), math.sin(r), math.cos(p), math.sin(p)
+    return np.array([[1.0, 0.0, sp], [0.0, cr, -sr * cp], [0.0, sr, cr * cp]])
+
+
+def roll_pitch_of(n: np.ndarray) -> np.ndarray:
+    """Roll and pitch that point the tool z axis along the unit vector ``n`` (002 Table 1, l. 2).
+
+    With ``R = Rx(roll) Ry(pitch) Rz(yaw)`` the z column is ``[sin p, -sin r cos p,
+    cos r cos p]`` whatever the yaw, so ``p = asin(n_x)``, ``r = atan2(-n_y, n_z)``.
+    """
+    return np.array([math.atan2(-n[1], n[2]), math.asin(max(-1.0, min(1.0, n[0])))])
+
+
+def wrap_angle(a):
+    """Angles to ``[-pi, pi)``: compare angles, not numbers (roll crosses +-pi at home)."""
+    return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def quat_matrix(quat) -> np.ndarray:
+    """Rotation matrix of a quaternion ``(w, x, y, z)``, normalised first (MuJoCo's order)."""
+    w, x, y, z = np.asarray(quat, dtype=float) / np.linalg.norm(quat)
+    return np.array(
+        [
+            [1 - 2 * (y * y + z * z), 2 * (x * y - w * z), 2 * (x * z + w * y)],
+            [2 * (x * y + w * z), 1 - 2 * (x * x + z * z), 2 * (y * z - w * x)],
+            [2 * (x * z - w * y), 2 * (y * z + w * x), 1 - 2 * (x * x + y * y)],
+        ]
+    )
+
+
+def matrix_quat(R) -> np.ndarray:
+    """Quaternion ``(w, x, y, z)`` of a rotation matrix, by MuJoCo's own ``mju_mat2Quat``.
+
+    MuJoCo's conversion, not a formula of ours, so that a pose written into a MuJoCo model is
+    the one MuJoCo itself would compute; imported here, not at the top, so that the formulation
+    layer does not load MuJoCo for the functions above.
+    """
+    import mujoco
+
+    q = np.empty(4)
+    mujoco.mju_mat2Quat(q, np.ascontiguousarray(R).ravel())
+    return q
+
+
+def rpy_quat(rpy) -> np.ndarray:
+    """Quaternion ``(w, x, y, z)`` of a roll-pitch-yaw vector (through :func:`rpy_to_matrix`)."""
+    return matrix_quat(rpy_to_matrix(rpy))
+
+
+def frame_quat(normal, xaxis) -> np.ndarray:
+    """Quaternion ``(w, x, y, z)`` of the frame with z along ``normal`` and x along ``xaxis``."""
+    z, x = np.asarray(normal, dtype=float), np.asarray(xaxis, dtype=float)
+    return matrix_quat(np.column_stack([x, np.cross(z, x), z]))
