@@ -21,8 +21,8 @@ import numpy as np
 from sim.plant import Plant, PlantConfig
 from sim.scenes.spray import SprayScene
 from solvers import make_resolver
-from stc.controllers.tracking import Tracking, TrackingParams, null_space_basis
-from stc.controllers.tracking_constraints import tick_kinematics
+from stc.papers.p003_tracking.constraints import tick_kinematics
+from stc.papers.p003_tracking.controller import Tracking, TrackingParams, null_space_basis
 
 
 def _time(repeat: int, fn, *args) -> float:

@@ -1,12 +1,12 @@
-"""001 on its own dynamic model (eq. 14, ``stc.grinding_model``): the readings side by side.
+"""001 on its own dynamic model (eq. 14, ``sim.grinding_model``): the readings side by side.
 
-Runs the force law of 001 (eq. 18, 22-24, ``stc.grinding_law``) for 11 identical passes
-(iteration 0 and 10 iterations) on the fast ODE plant, for the plane and the curved workpiece,
-with learning and without (the non-iterative baseline), for the config's reading and for each
-alternative reading of the paper (docs/reproduction_001.md). The law, the gains, the path and
-the curved profile come from the same config file as the MuJoCo run, so the two plants see the
-same controller. Writes ``results.json`` (per variant and workpiece: the per-pass figures and
-the reductions), prints the table, and draws the pass figures of the config's reading
+Runs the force law of 001 (eq. 18, 22-24, ``stc.papers.p001_belt_grinding.law``) for 11 identical
+passes (iteration 0 and 10 iterations) on the fast ODE plant, for the plane and the curved
+workpiece, with learning and without (the non-iterative baseline), for the config's reading and for
+each alternative reading of the paper (docs/reproduction_001.md). The law, the gains, the path and
+the curved profile come from the same config file as the MuJoCo run, so the two plants see the same
+controller. Writes ``results.json`` (per variant and workpiece: the per-pass figures and the
+reductions), prints the table, and draws the pass figures of the config's reading
 (``sim.plots_grinding``) under ``<out>/<workpiece>/``.
 
 Usage::
@@ -25,17 +25,17 @@ from pathlib import Path
 
 sys.path.insert(0, str(Path(__file__).resolve().parent.parent))  # stc, when run from anywhere
 
-from stc.atomic import write_json_atomic  # noqa: E402
-from stc.config import build_dataclass, load_config  # noqa: E402
-from stc.controllers.belt_grinding import BeltGrindingParams  # noqa: E402
-from stc.grinding_law import SlidingModeILC  # noqa: E402
-from stc.grinding_metrics import PAPER_REDUCTIONS_PCT, summarize  # noqa: E402
-from stc.grinding_model import (  # noqa: E402
+from sim.grinding_model import (  # noqa: E402
     GrindingModelParams,
     GrindingODE,
     PassGeometry,
     simulate_passes,
 )
+from stc.atomic import write_json_atomic  # noqa: E402
+from stc.config import build_dataclass, load_config  # noqa: E402
+from stc.papers.p001_belt_grinding.controller import BeltGrindingParams  # noqa: E402
+from stc.papers.p001_belt_grinding.law import SlidingModeILC  # noqa: E402
+from stc.papers.p001_belt_grinding.pass_metrics import PAPER_REDUCTIONS_PCT, summarize  # noqa: E402
 
 CONFIG = Path(__file__).resolve().parent / "configs" / "grinding_belt.toml"
 #: name -> changes to [controller.law]; "paper" is the config's own reading

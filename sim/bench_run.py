@@ -136,7 +136,7 @@ def closed_loop_speed(seconds: float) -> dict:
     from sim.plant import Plant, PlantConfig
     from sim.scenes import make_scene
     from stc.config import build_dataclass, load_config
-    from stc.controllers.surface_treatment import SurfaceTreatment, SurfaceTreatmentParams
+    from stc.papers.p000_polishing.controller import SurfaceTreatment, SurfaceTreatmentParams
 
     cfg = load_config(Path(__file__).parent.parent / "examples/configs/polishing_sawyer.toml")
     plant = Plant(

@@ -20,8 +20,8 @@ import numpy as np
 from sim.bench import summarize, timed  # summarize: the one definition of the figures
 from solvers import make_resolver
 from stc.codegen.compiled_tick import CompiledTick000
-from stc.controllers.surface_treatment import SurfaceTreatment, SurfaceTreatmentParams
 from stc.measurement import Measurement
+from stc.papers.p000_polishing.controller import SurfaceTreatment, SurfaceTreatmentParams
 from stc.robots import get_robot
 
 TS = 0.02

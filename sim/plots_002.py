@@ -28,7 +28,7 @@ import numpy as np  # noqa: E402
 
 from sim.plots import save_figure  # noqa: E402
 from sim.record import read_log  # noqa: E402
-from stc.controllers.cooperative_sanding import CooperativeSandingParams  # noqa: E402
+from stc.papers.p002_cooperative_sanding.controller import CooperativeSandingParams  # noqa: E402
 from stc.rotations import quat_matrix  # noqa: E402
 
 

@@ -23,7 +23,7 @@ import numpy as np  # noqa: E402
 
 from sim.plots import save_figure  # noqa: E402
 from sim.record import read_log  # noqa: E402
-from stc.grinding_passes import PHASES  # noqa: E402
+from stc.papers.p001_belt_grinding.passes import PHASES  # noqa: E402
 
 SHOWN = (0, 2, 4, 6, 8, 10)  # the iterations 001 plots
 

@@ -16,8 +16,8 @@ import numpy as np  # noqa: E402
 
 from sim.plots import save_figure  # noqa: E402
 from sim.record import read_log  # noqa: E402
-from stc.controllers.tracking_constraints import PC_NAMES, rr_names  # noqa: E402
-from stc.controllers.tracking_params import TrackingParams  # noqa: E402
+from stc.papers.p003_tracking.constraints import PC_NAMES, rr_names  # noqa: E402
+from stc.papers.p003_tracking.params import TrackingParams  # noqa: E402
 
 
 def _c(records, key):

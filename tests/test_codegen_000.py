@@ -12,10 +12,10 @@ from solvers import linalg, make_resolver
 from stc.codegen import solve_000
 from stc.codegen.compiled_tick import CompiledTick000
 from stc.codegen.layout import state_from_controller, state_to_controller
-from stc.controllers.surface_treatment import SurfaceTreatment, SurfaceTreatmentParams
 from stc.errors import CompileError, ConfigError, RunAborted, StcError
 from stc.gains import GainParams
 from stc.measurement import Measurement
+from stc.papers.p000_polishing.controller import SurfaceTreatment, SurfaceTreatmentParams
 from stc.robots import get_robot
 
 TS = 0.02

@@ -15,11 +15,15 @@ from sim.plant import Plant, PlantConfig
 from sim.scenes.sanding import PanelMove
 from sim.vision import VisionSanding, VisionSandingConfig
 from stc.cli import main
-from stc.constraints import approach_constraint, boundary_constraint, superellipse
-from stc.controllers.cooperative_sanding import CooperativeSandingParams
-from stc.controllers.sanding_cycle import AutomaticCycle, CycleParams
 from stc.errors import ConfigError
 from stc.measurement import Command
+from stc.papers.p002_cooperative_sanding.constraints import (
+    approach_constraint,
+    boundary_constraint,
+    superellipse,
+)
+from stc.papers.p002_cooperative_sanding.controller import CooperativeSandingParams
+from stc.papers.p002_cooperative_sanding.cycle import AutomaticCycle, CycleParams
 from stc.robots import get_robot
 from stc.rotations import quat_matrix
 

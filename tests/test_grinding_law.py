@@ -9,20 +9,25 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from stc.controllers.belt_grinding import BeltGrindingParams
+from sim.grinding_model import GrindingModelParams, GrindingODE, PassGeometry, simulate_passes
 from stc.errors import ConfigError
-from stc.force_mapping import estimate_theta, normal_force, sensor_frame_trace, sensor_reading
-from stc.grinding_law import (
+from stc.measurement import Measurement
+from stc.papers.p001_belt_grinding.controller import BeltGrindingParams
+from stc.papers.p001_belt_grinding.force_mapping import (
+    estimate_theta,
+    normal_force,
+    sensor_frame_trace,
+    sensor_reading,
+)
+from stc.papers.p001_belt_grinding.law import (
     CURVED_GAINS,
     PLANE_GAINS,
     LawSettings,
     SlidingModeILC,
     StateVariableFilter,
 )
-from stc.grinding_metrics import pass_stats, summarize
-from stc.grinding_model import GrindingModelParams, GrindingODE, PassGeometry, simulate_passes
-from stc.grinding_passes import PassPlan
-from stc.measurement import Measurement
+from stc.papers.p001_belt_grinding.pass_metrics import pass_stats, summarize
+from stc.papers.p001_belt_grinding.passes import PassPlan
 
 Ts = 1e-3
 PROFILE = ((-0.1, 0.0), (-0.05, 0.0008), (0.0, 0.0), (0.05, 0.0006), (0.1, 0.0))

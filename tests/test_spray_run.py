@@ -6,7 +6,7 @@ from pathlib import Path
 import pytest
 
 from stc.cli import main
-from stc.controllers.tracking_params import TrackingParams
+from stc.papers.p003_tracking.params import TrackingParams
 
 CONFIG = Path(__file__).parent.parent / "examples" / "configs" / "spray_puma560.toml"
 P = TrackingParams()

@@ -4,9 +4,9 @@ import numpy as np
 import pytest
 
 from solvers import make_resolver
-from stc.controllers.surface_treatment import SurfaceTreatment, SurfaceTreatmentParams
 from stc.errors import RunAborted
 from stc.measurement import Measurement
+from stc.papers.p000_polishing.controller import SurfaceTreatment, SurfaceTreatmentParams
 from stc.robots import get_robot
 
 

@@ -10,7 +10,10 @@ from sim.scenes.spray import SprayScene, flower_path
 from solvers import make_resolver
 from stc.config import build_dataclass
 from stc.controllers import controller_classes
-from stc.controllers.tracking import (
+from stc.errors import ConfigError
+from stc.hierarchy import Hierarchy, Level, Task
+from stc.papers.p003_tracking.constraints import PC_GRAD, rr_approach, tick_kinematics
+from stc.papers.p003_tracking.controller import (
     PathConditioning,
     RedundancyResolution,
     SpeedAutoRegulation,
@@ -18,11 +21,8 @@ from stc.controllers.tracking import (
     TrackingParams,
     null_space_basis,
 )
-from stc.controllers.tracking_constraints import PC_GRAD, rr_approach, tick_kinematics
-from stc.controllers.tracking_filters import ButterworthFilter, FirstOrderFilter
-from stc.controllers.tracking_params import flower_reference
-from stc.errors import ConfigError
-from stc.hierarchy import Hierarchy, Level, Task
+from stc.papers.p003_tracking.filters import ButterworthFilter, FirstOrderFilter
+from stc.papers.p003_tracking.params import flower_reference
 from stc.robots import get_robot
 
 P = TrackingParams()

@@ -24,8 +24,8 @@ import mujoco
 import numpy as np
 
 from sim.model import ArmSpec
-from stc.controllers.tracking_params import FLOWER_AMPLITUDE, FLOWER_CENTRE
 from stc.errors import ConfigError
+from stc.papers.p003_tracking.params import FLOWER_AMPLITUDE, FLOWER_CENTRE
 from stc.robots.puma560 import NOZZLE
 from stc.rotations import frame_quat
 

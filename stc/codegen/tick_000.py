@@ -1,6 +1,6 @@
 """One whole tick of the 000 controller as a CasADi SX graph, its state included.
 
-``build_tick_000`` mirrors ``SurfaceTreatment.step`` (stc/controllers/surface_treatment.py) line
+``build_tick_000`` mirrors ``SurfaceTreatment.step`` (stc/papers/p000_polishing/controller.py) line
 for line: sigma and phi, the switching-gain law, the three levels, the pinv answer and the
 integration into the velocity command. Everything the controller keeps between ticks is a flat
 state vector (:mod:`stc.codegen.layout`), so the graph is a pure function::

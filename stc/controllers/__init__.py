@@ -1,37 +1,27 @@
-"""Controllers by name: each module builds a hierarchy per tick from a Measurement."""
+"""Controllers by name: each module builds a hierarchy per tick from a Measurement.
+
+The generic ones live here (``hold_press``; ``base`` is what every controller shares), each
+paper's in its package under ``stc.papers``. A controller registers itself where it is defined,
+``@register_controller("tracking", params=TrackingParams)``; nothing else lists the names.
+"""
 
 from __future__ import annotations
 
-import importlib
+from stc.registry import Registry
 
-from stc.errors import ConfigError
+CONTROLLERS = Registry("scenario.controller", ("stc.controllers", "stc.papers"))
 
-#: name -> (module, controller class, parameter dataclass)
-CONTROLLERS = {
-    "hold_press": ("stc.controllers.hold_press", "HoldPress", "HoldPressParams"),
-    "surface_treatment": (
-        "stc.controllers.surface_treatment",
-        "SurfaceTreatment",
-        "SurfaceTreatmentParams",
-    ),
-    "tracking": ("stc.controllers.tracking", "Tracking", "TrackingParams"),
-    "cooperative_sanding": (
-        "stc.controllers.cooperative_sanding",
-        "CooperativeSanding",
-        "CooperativeSandingParams",
-    ),
-    "belt_grinding": ("stc.controllers.belt_grinding", "BeltGrinding", "BeltGrindingParams"),
-}
+
+def register_controller(name: str, params: type):
+    """Class decorator: the controller ``name``, built with a ``params`` dataclass."""
+    return CONTROLLERS.register(name, params=params)
 
 
 def controller_names() -> list[str]:
-    return list(CONTROLLERS)
+    return CONTROLLERS.names()
 
 
 def controller_classes(name: str):
     """``(ControllerClass, ParamsClass)`` for ``name``; unknown names list the valid ones."""
-    if name not in CONTROLLERS:
-        raise ConfigError("scenario.controller", f"unknown {name!r}; valid: {controller_names()}")
-    module, cls, params = CONTROLLERS[name]
-    mod = importlib.import_module(module)
-    return getattr(mod, cls), getattr(mod, params)
+    entry = CONTROLLERS.get(name)
+    return entry.obj, entry.info["params"]

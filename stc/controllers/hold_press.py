@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from stc.controllers import register_controller
 from stc.controllers.base import AccelerationIntegrator, solution_info
 from stc.errors import ConfigError
 from stc.hierarchy import Hierarchy, Level, Resolver, Task
@@ -43,6 +44,7 @@ class HoldPressParams:
                 raise ConfigError(f"controller.{key}", f"must be >= 0, got {getattr(self, key)!r}")
 
 
+@register_controller("hold_press", params=HoldPressParams)
 class HoldPress:
     """Tip to a fixed point, posture in the null space; see the module docstring."""
 

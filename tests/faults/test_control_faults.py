@@ -9,9 +9,9 @@ from sim.plant import Plant, PlantConfig
 from sim.scenes.base import EmptyScene
 from solvers import make_resolver
 from stc.controllers.hold_press import HoldPress, HoldPressParams
-from stc.controllers.surface_treatment import SurfaceTreatment, SurfaceTreatmentParams
 from stc.errors import RunAborted
 from stc.measurement import Command, Measurement
+from stc.papers.p000_polishing.controller import SurfaceTreatment, SurfaceTreatmentParams
 from stc.robots import get_robot
 from stc.safety import SafetyConfig, SafetyMonitor
 

@@ -8,7 +8,6 @@ from sim.scenes.base import EmptyScene
 from solvers import make_resolver
 from solvers.qp import BACKENDS, make_backend
 from stc.config import load_config
-from stc.controllers.surface_treatment import SurfaceTreatmentParams
 from stc.errors import (
     ConfigError,
     NonFiniteError,
@@ -19,6 +18,7 @@ from stc.errors import (
 from stc.gains import GainParams
 from stc.hierarchy import Task
 from stc.measurement import Command, Measurement
+from stc.papers.p000_polishing.controller import SurfaceTreatmentParams
 from stc.robot import DHRow, Robot
 from stc.robots import get_robot
 

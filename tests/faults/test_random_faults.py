@@ -7,9 +7,9 @@ from hypothesis import strategies as st
 
 from solvers import available_backends, make_resolver
 from solvers.draws import PROFILES, draw_hierarchy
-from stc.controllers.surface_treatment import SurfaceTreatment, SurfaceTreatmentParams
 from stc.errors import RunAborted
 from stc.measurement import Command, Measurement
+from stc.papers.p000_polishing.controller import SurfaceTreatment, SurfaceTreatmentParams
 from stc.robots import get_robot
 from stc.safety import SafetyConfig, SafetyMonitor
 

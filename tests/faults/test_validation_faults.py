@@ -84,7 +84,7 @@ def test_30_complex_and_string_arrays_are_type_errors(A, needle):
 def test_30_config_strings_where_numbers_belong_are_type_errors():
     with pytest.raises(ConfigTypeError, match=r"'controller.Kc\[0\]'.*number, got str '0.1'"):
         from stc.config import build_dataclass
-        from stc.controllers.surface_treatment import SurfaceTreatmentParams
+        from stc.papers.p000_polishing.controller import SurfaceTreatmentParams
 
         build_dataclass(SurfaceTreatmentParams, {"Kc": ["0.1", "0.1", "0.1"]}, "controller")
     with pytest.raises(ConfigTypeError, match=r"'resolver.rtol'.*got str '0.1'"):

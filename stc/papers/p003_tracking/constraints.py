@@ -106,7 +106,7 @@ def tick_kinematics(robot: Robot, q_full: np.ndarray, P) -> TickKinematics:
     Args:
         robot: the PUMA-560 (six joints; the first ``len(P.q_mid)`` are driven).
         q_full: all joint positions, rad.
-        P: the controller parameters (:class:`stc.controllers.tracking.TrackingParams`).
+        P: the controller parameters (:class:`stc.papers.p003_tracking.controller.TrackingParams`).
     """
     n = len(P.q_mid)
     q = q_full[:n]

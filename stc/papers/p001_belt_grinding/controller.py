@@ -1,9 +1,9 @@
 """001: adaptive sliding-mode iterative constant-force belt grinding (KR6, 1-D force sensor).
 
 The robot holds the workpiece against the belt wheel and grinds the same programmed path again
-and again (``stc.grinding_passes``). During each pass's grind the 1-D sensor reading is mapped to
-the grinding normal force (001 eq. 6, ``stc.force_mapping``) with ``theta`` estimated beforehand
-by a probing pass (eq. 3), and the force law (001 eq. 18, 22-24, ``stc.grinding_law``) moves the
+and again (``passes`` of this package). During each pass's grind the 1-D sensor reading is
+mapped to the grinding normal force (001 eq. 6, ``force_mapping``) with ``theta`` estimated
+beforehand by a probing pass (eq. 3), and the force law (001 eq. 18, 22-24, ``law``) moves the
 tool's reference along the contact normal by the offset ``Delta a_p``; the learned term is kept
 per sample of the pass from one pass to the next. The robot's motion is solved by the task
 hierarchy, at acceleration level, with the resolver the controller is given:
@@ -33,15 +33,27 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from stc.controllers import register_controller
 from stc.controllers.base import AccelerationIntegrator, solution_info
-from stc.controllers.belt_grinding_metrics import grinding_metrics
 from stc.errors import ConfigError
 from stc.filters import BackwardDifference
-from stc.force_mapping import ETA, estimate_theta, normal_force, sensor_frame_trace
-from stc.grinding_law import CURVED_GAINS, PLANE_GAINS, GrindingGains, LawSettings, SlidingModeILC
-from stc.grinding_passes import PHASES, PassPlan, PassSchedule
 from stc.hierarchy import Hierarchy, Level, Resolver, Task
 from stc.measurement import Command, Measurement
+from stc.papers.p001_belt_grinding.force_mapping import (
+    ETA,
+    estimate_theta,
+    normal_force,
+    sensor_frame_trace,
+)
+from stc.papers.p001_belt_grinding.law import (
+    CURVED_GAINS,
+    PLANE_GAINS,
+    GrindingGains,
+    LawSettings,
+    SlidingModeILC,
+)
+from stc.papers.p001_belt_grinding.metrics import grinding_metrics
+from stc.papers.p001_belt_grinding.passes import PHASES, PassPlan, PassSchedule
 from stc.robot import Robot
 
 
@@ -103,6 +115,7 @@ class BeltGrindingParams:
         return kind, (self.plane if kind == "plane" else self.curved)
 
 
+@register_controller("belt_grinding", params=BeltGrindingParams)
 class BeltGrinding:
     """The 001 controller; see the module docstring."""
 
@@ -227,5 +240,5 @@ class BeltGrinding:
         return self.integrator.command(sol.x)
 
     def metrics(self, records: list[dict]) -> dict:
-        """001's figures per pass (``stc.controllers.belt_grinding_metrics``)."""
+        """001's figures per pass (``stc.papers.p001_belt_grinding.metrics``)."""
         return grinding_metrics(records, self)

@@ -1,11 +1,11 @@
 """001's figures of a ``belt_grinding`` run, from its tick log.
 
-Per complete pass (iteration 0 first): mean, standard deviation and variance of ``|f_x - f_xd|``
-and the steady peak-to-peak (``stc.grinding_metrics``), from the force the controller used (the
-1-D reading mapped by eq. 6, as 001 reports its own sensor's force) and, under ``true_``, from
-the scene's true normal force; the reductions of the last pass against the first; the force
-mapping's error (eq. 6 with the probed theta against the scene's normal force) and the probe's
-angle against the scene's.
+Per complete pass (iteration 0 first): mean, standard deviation and variance of ``|f_x - f_xd|`` and
+the steady peak-to-peak (``pass_metrics`` of this package), from the force the controller used (the
+1-D reading mapped by eq. 6, as 001 reports its own sensor's force) and, under ``true_``, from the
+scene's true normal force; the reductions of the last pass against the first; the force mapping's
+error (eq. 6 with the probed theta against the scene's normal force) and the probe's angle against
+the scene's.
 """
 
 from __future__ import annotations
@@ -14,8 +14,8 @@ import math
 
 import numpy as np
 
-from stc.grinding_metrics import PAPER_REDUCTIONS_PCT, pass_stats, summarize
-from stc.grinding_passes import PHASES
+from stc.papers.p001_belt_grinding.pass_metrics import PAPER_REDUCTIONS_PCT, pass_stats, summarize
+from stc.papers.p001_belt_grinding.passes import PHASES
 
 GRIND = PHASES.index("grind")
 

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stc.controllers.tracking_constraints import LINK_POINTS, PC_NAMES
+from stc.papers.p003_tracking.constraints import LINK_POINTS, PC_NAMES
 
 
 def _col(records: list[dict], key: str) -> np.ndarray:

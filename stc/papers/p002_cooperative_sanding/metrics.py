@@ -22,7 +22,7 @@ import math
 
 import numpy as np
 
-from stc.constraints import superellipse
+from stc.papers.p002_cooperative_sanding.constraints import superellipse
 from stc.rotations import quat_matrix, rpy_to_matrix
 
 

@@ -25,6 +25,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from stc.controllers import register_controller
 from stc.controllers.base import AccelerationIntegrator, solution_info
 from stc.errors import ConfigError, RunAborted
 from stc.filters import BackwardDifference
@@ -70,6 +71,7 @@ class SurfaceTreatmentParams:
             raise ConfigError("controller.period", f"must be > 0, got {self.period!r}")
 
 
+@register_controller("surface_treatment", params=SurfaceTreatmentParams)
 class SurfaceTreatment:
     """The 000 controller; see the module docstring."""
 

@@ -33,8 +33,8 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from stc.errors import ConfigError
-from stc.grinding_law import SlidingModeILC
-from stc.grinding_metrics import pass_stats
+from stc.papers.p001_belt_grinding.law import SlidingModeILC
+from stc.papers.p001_belt_grinding.pass_metrics import pass_stats
 
 _SERVO_W = 2.0 * math.pi * 30.0  # the plant's position-servo bandwidth (sim.plant default)
 
@@ -161,7 +161,8 @@ def simulate_passes(
     pass begins ``steady_after_s`` after first contact, as in the MuJoCo controller.
 
     Returns:
-        ``(stats, traces)``: :func:`stc.grinding_metrics.pass_stats` of the sensed force per pass
+        ``(stats, traces)``: the sensed force's
+        :func:`stc.papers.p001_belt_grinding.pass_metrics.pass_stats` per pass
         (from the law's first contact), and for the passes in ``keep`` their time series
         (``t``, ``force`` sensed, ``force_true``, ``offset``, ``sigma_hat``).
     """

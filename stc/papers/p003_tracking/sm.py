@@ -12,8 +12,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from stc.controllers.tracking_constraints import PC_GRAD, pc_sigma
-from stc.controllers.tracking_filters import ButterworthFilter, FirstOrderFilter
+from stc.papers.p003_tracking.constraints import PC_GRAD, pc_sigma
+from stc.papers.p003_tracking.filters import ButterworthFilter, FirstOrderFilter
 
 
 def _unit_action(k: np.ndarray, amplitude: float, zero: float) -> np.ndarray:

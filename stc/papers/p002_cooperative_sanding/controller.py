@@ -2,7 +2,8 @@
 
 Level 1, inequality SMC (002 eq. (9), (17)-(18)): the approach constraint ``phi_d`` (eq. (10))
 and the superellipse boundary ``phi_b`` (eq. (12)), rows ``K_d1 n^T J_v`` and
-``K_b1 C^T R_w^T J_v`` present only while ``phi > 0`` (``stc.constraints``, ``stc.smc``).
+``K_b1 C^T R_w^T J_v`` present only while ``phi > 0`` (``constraints`` of this package and
+``stc.smc``).
 Level 2, roll and pitch to the surface normal (eq. (19)): ``A_2 = M_2 J``,
 ``b_2 = o_dd_ref + K_d2 e_o_dot + K_p2 e_o + sign(e_o_dot + (K_p2/K_d2) e_o) u2+``, the
 switching term standing in for ``Jdot qd``.
@@ -10,7 +11,7 @@ Level 3, the mode of operation: manual admittance while ``|F| >= F_th`` (eq. (20
 ``A_3 = M_3 J_n``, ``b_3 = F - C_3 J_n qd - sign(C_3 J_n qd - F) u3m+``; otherwise automatic
 pose tracking (eq. (23)), ``A_3 = J``, ``b_3 = p_dd_ref + K_d3 e_dot + K_p3 e + sign(e_dot +
 (K_p3/K_d3) e) u3a+``, with the yaw held at its value when automatic operation began and the
-position from the resumable four-stage cycle of :mod:`stc.controllers.sanding_cycle`.
+position from the resumable four-stage cycle of :mod:`stc.papers.p002_cooperative_sanding.cycle`.
 ``qdd_c`` is integrated twice into a position command (Table 1, lines 32-33).
 
 ``J`` is the analytic Jacobian of ``p = [x y z roll pitch yaw]`` (``R = Rx Ry Rz``), ``J_v`` its
@@ -27,13 +28,14 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stc.constraints import approach_constraint, boundary_constraint
+from stc.controllers import register_controller
 from stc.controllers.base import AccelerationIntegrator, solution_info
-from stc.controllers.sanding_cycle import AutomaticCycle, CycleParams
 from stc.errors import ConfigError, StcError
 from stc.filters import BackwardDifference
 from stc.hierarchy import Hierarchy, Level, Resolver, Task
 from stc.measurement import Command, Measurement
+from stc.papers.p002_cooperative_sanding.constraints import approach_constraint, boundary_constraint
+from stc.papers.p002_cooperative_sanding.cycle import AutomaticCycle, CycleParams
 from stc.robot import Robot
 from stc.rotations import quat_matrix, roll_pitch_of, wrap_angle
 from stc.smc import inequality_smc_task
@@ -104,6 +106,7 @@ class AngleDifference(BackwardDifference):
         return d
 
 
+@register_controller("cooperative_sanding", params=CooperativeSandingParams)
 class CooperativeSanding:
     """The 002 controller; see the module docstring."""
 
@@ -222,7 +225,7 @@ class CooperativeSanding:
         return self.integrator.command(sol.x)  # lines 32-33
 
     def metrics(self, records: list[dict]) -> dict:
-        """002's figures from the tick log (see :mod:`stc.controllers.sanding_metrics`)."""
-        from stc.controllers.sanding_metrics import sanding_metrics
+        """002's figures from the tick log (``metrics`` of this package)."""
+        from stc.papers.p002_cooperative_sanding.metrics import sanding_metrics
 
         return sanding_metrics(records, self.p, self.robot, self.Ts)

@@ -25,17 +25,18 @@ from __future__ import annotations
 
 import numpy as np
 
+from stc.controllers import register_controller
 from stc.controllers.base import solution_info
-from stc.controllers.tracking_constraints import PC_GRAD, rr_approach, rr_names, tick_kinematics
-from stc.controllers.tracking_params import TrackingParams, flower_reference
-from stc.controllers.tracking_sm import (
+from stc.errors import ConfigError
+from stc.hierarchy import Hierarchy, Level, Resolver, Status, Task
+from stc.measurement import Command, Measurement
+from stc.papers.p003_tracking.constraints import PC_GRAD, rr_approach, rr_names, tick_kinematics
+from stc.papers.p003_tracking.params import TrackingParams, flower_reference
+from stc.papers.p003_tracking.sm import (
     PathConditioning,
     RedundancyResolution,
     SpeedAutoRegulation,
 )
-from stc.errors import ConfigError
-from stc.hierarchy import Hierarchy, Level, Resolver, Status, Task
-from stc.measurement import Command, Measurement
 from stc.robot import Robot
 
 TASK_DIM = 3  # the tracked point [x y z] (003 section 7): m = 3, redundancy n - m
@@ -65,6 +66,7 @@ def null_space_basis(J: np.ndarray, previous: np.ndarray | None = None) -> np.nd
     return B
 
 
+@register_controller("tracking", params=TrackingParams)
 class Tracking:
     """The 003 controller; see the module docstring."""
 
@@ -196,7 +198,7 @@ class Tracking:
         return Command("velocity", cmd)
 
     def metrics(self, records: list[dict]) -> dict:
-        """003's figures from the tick log (``stc.controllers.tracking_metrics``)."""
-        from stc.controllers.tracking_metrics import tracking_metrics
+        """003's figures from the tick log (``stc.papers.p003_tracking.metrics``)."""
+        from stc.papers.p003_tracking.metrics import tracking_metrics
 
         return tracking_metrics(records, self.p, self.Ts, self.initial_q)

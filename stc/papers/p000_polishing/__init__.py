@@ -1,0 +1,1 @@
+"""000: robotic polishing (surface treatment) with adaptive sliding-mode force control."""

@@ -1,0 +1,1 @@
+"""001: belt grinding, sliding-mode iterative learning force control (law, passes, metrics)."""

@@ -1,0 +1,1 @@
+"""002: cooperative sanding, the controller, its automatic cycle, constraints and metrics."""
