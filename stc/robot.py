@@ -16,9 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from stc.analytic import tool_state_into
 from stc.errors import RobotModelError
-from stc.rotations import rpy_from_quat
+from stc.rotations import rpy_from_quat, tool_state_into
 from stc.validate import as_finite
 
 
@@ -303,7 +302,7 @@ class Robot:
         oMf = self.data.oMf[fid]
         J, pose = np.empty((6, self.n)), np.empty(6)
         quat = pin.Quaternion(oMf.rotation).coeffs()
-        tool_state_into(oMf.rotation, oMf.translation, quat, Jn, J, pose)  # stc.analytic
+        tool_state_into(oMf.rotation, oMf.translation, quat, Jn, J, pose)  # stc.rotations
         return Jn, J, pose
 
     def joint_origins(self, q) -> np.ndarray:

@@ -51,6 +51,39 @@ def rate_inverse_into(roll, pitch, out):  # pragma: no cover - compiled
     out[2, 0], out[2, 1], out[2, 2] = 0.0, -sr * icp, cr * icp
 
 
+# 000's pose vector and analytic Jacobian from one kinematics pass: the tool's roll-pitch-yaw
+# from its quaternion (the reading of quat_to_rpy) and J = T J_n, T = diag(I, M^-1) diag(R, R)
+# (000 pseudo-code, Jacobian function, line 9). A control tick needs both; in numpy they were a
+# dozen small calls (most of a tick's kinematics), here one. It sits in this file, not beside
+# the robot, because numba's on-disk cache keys a kernel on its own file only: a kernel calling
+# into another file's kernel would keep running a stale copy after that file changed.
+@njit(cache=True)
+def tool_state_into(R, t, quat, Jn, J, pose):  # pragma: no cover - compiled
+    """``pose = [t, rpy]`` and ``J = T J_n`` (module docstring) into the caller's arrays.
+
+    ``quat`` is Pinocchio's ``(x, y, z, w)`` of ``R``; ``Jn`` the tool-frame Jacobian (6 x n).
+    """
+    n = Jn.shape[1]
+    for a in range(3):
+        pose[a] = t[a]
+    rpy = pose[3:]
+    rpy_from_quat_into(quat[0], quat[1], quat[2], quat[3], rpy)
+    Minv = np.empty((3, 3))
+    rate_inverse_into(rpy[0], rpy[1], Minv)
+    w = np.empty(3)
+    for c in range(n):
+        for a in range(3):  # linear rows: R v; angular rows: M^-1 R w
+            acc_v = 0.0
+            acc_w = 0.0
+            for k in range(3):
+                acc_v += R[a, k] * Jn[k, c]
+                acc_w += R[a, k] * Jn[3 + k, c]
+            J[a, c] = acc_v
+            w[a] = acc_w
+        for a in range(3):
+            J[3 + a, c] = Minv[a, 0] * w[0] + Minv[a, 1] * w[1] + Minv[a, 2] * w[2]
+
+
 def rpy_from_quat(x: float, y: float, z: float, w: float) -> np.ndarray:
     """Roll-pitch-yaw of the unit quaternion ``(x, y, z, w)``, unchecked (a control tick's)."""
     out = np.empty(3)

@@ -5,9 +5,9 @@ import math
 from pathlib import Path
 
 import pytest
+from sim.plots.run.p001_belt_grinding import plot_grinding
 
-from sim.plots_grinding import plot_grinding
-from stc.cli import main
+from stc.app.cli import main
 
 CONFIG = Path(__file__).parent.parent / "examples" / "configs" / "grinding_belt.toml"
 # 60 mm passes (2.4 s of grind), a short lead-in and return: 0.5 s + 3.5 s per pass

@@ -2,7 +2,7 @@
 
 import json
 
-from stc.cli import main
+from stc.app.cli import main
 
 
 def test_quick_bench_writes_the_schema(tmp_path):
@@ -28,7 +28,7 @@ def test_quick_bench_writes_the_schema(tmp_path):
 
 
 def test_targets_are_judged_from_the_figures_and_missing_ones_are_not_met():
-    from sim.bench_targets import evaluate, table
+    from stc.app.bench.targets import evaluate, table
 
     def case(name, resolver, median, n=7, levels=3, **extra):
         return {"name": name, "resolver": resolver, "n": n, "levels": levels,
@@ -55,7 +55,7 @@ def test_targets_are_judged_from_the_figures_and_missing_ones_are_not_met():
 
 
 def test_tick_stats_drop_the_warmup_and_relate_tick_to_solve():
-    from sim.bench_ticks import tick_stats
+    from stc.app.bench.ticks import tick_stats
 
     step_ns = [10**6] * 5 + [20_000] * 100  # a slow warm-up, then 20 us ticks
     stats = tick_stats(step_ns, [5.0] * 105, repeats=4, warmup=5)

@@ -6,7 +6,6 @@ import re
 import numpy as np
 import pytest
 
-from sim.bench import sawyer_hierarchies
 from solvers import cascade_daqp_compiled as compiled
 from solvers.cascade import CascadeResolver
 from solvers.cascade_daqp_compiled import CompiledDaqpCascade
@@ -14,6 +13,7 @@ from solvers.draws import PROFILES, draw_hierarchy, relative_disagreement
 from solvers.pinv import PinvResolver
 from solvers.qp import daqp_capi, make_backend
 from solvers.qp.base import QPResult
+from stc.app.bench.cases import sawyer_hierarchies
 from stc.errors import ConfigError, SolverNotFound
 from stc.hierarchy import Hierarchy, Level, Status, Task
 

@@ -4,7 +4,7 @@ import json
 
 import pytest
 
-from stc.cli import main
+from stc.app.cli import main
 
 
 def test_backends_json(tmp_path, capsys):

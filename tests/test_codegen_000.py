@@ -7,8 +7,8 @@ Real CasADi, real gcc; each library is compiled once per module into a temporary
 import numpy as np
 import pytest
 
-from sim.codegen_bench import bench_compiled_tick
 from solvers import linalg, make_resolver
+from stc.app.bench.codegen import bench_compiled_tick
 from stc.codegen import solve_000
 from stc.codegen.compiled_tick import CompiledTick000
 from stc.codegen.layout import state_from_controller, state_to_controller
@@ -241,8 +241,8 @@ class _KeepCommands:
 
 def test_stc_run_option_compiled_tick_follows_the_pinv_closed_loop():
     """`[resolver] compiled_tick = true`: the C tick in the real loop gives the pinv run."""
-    from sim.experiment import build_closed_loop
     from sim.loop import run_loop
+    from stc.app.experiment import build_closed_loop
     from stc.codegen.compiled_tick import CompiledTick000
     from stc.config import ResolverConfig, load_config
 
@@ -260,7 +260,7 @@ def test_stc_run_option_compiled_tick_follows_the_pinv_closed_loop():
 
 
 def test_compiled_tick_option_is_checked():
-    from sim.experiment import build_closed_loop
+    from stc.app.experiment import build_closed_loop
     from stc.config import ResolverConfig, load_config
 
     with pytest.raises(ConfigError, match="resolver.compiled_tick"):

@@ -13,8 +13,8 @@ import pytest
 
 from sim.plant import Plant, PlantConfig
 from sim.scenes.sanding import PanelMove
-from sim.vision import VisionSanding, VisionSandingConfig
-from stc.cli import main
+from sim.scenes.sanding_vision import VisionSanding, VisionSandingConfig
+from stc.app.cli import main
 from stc.errors import ConfigError
 from stc.measurement import Command
 from stc.papers.p002_cooperative_sanding.constraints import (
@@ -72,7 +72,7 @@ def test_pinv_and_cascade_agree_tick_by_tick(approach):
 
 
 def test_the_run_writes_the_002_figures(approach):
-    from sim.plots_002 import plot_sanding
+    from sim.plots.run.p002_cooperative_sanding import plot_sanding
 
     _, out = approach
     names = plot_sanding(out, ["pinv"])

@@ -2,7 +2,7 @@
 
 import pytest
 
-from stc.cli import main
+from stc.app.cli import main
 from stc.design import check_000, check_002, design_000, fastest_pole
 from stc.errors import ConfigError
 

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from stc.cli import main
+from stc.app.cli import main
 
 CONFIG = Path(__file__).parent.parent / "examples" / "configs" / "polishing_sawyer.toml"
 

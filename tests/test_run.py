@@ -10,7 +10,7 @@ from sim.plant import Plant
 from sim.record import RunLog, read_log
 from sim.scenes.base import EmptyScene
 from solvers import make_resolver
-from stc.cli import main
+from stc.app.cli import main
 from stc.controllers.hold_press import HoldPress, HoldPressParams
 from stc.errors import NonFiniteError
 from stc.measurement import Command

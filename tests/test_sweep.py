@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from stc.cli import main
+from stc.app.cli import main
 from stc.errors import ConfigError
 
 BASE = """
@@ -113,6 +113,6 @@ def test_a_separately_started_scheduler_gives_the_same_table(sweep_file, tmp_pat
 def test_bad_sweep_files_name_the_key(tmp_path):
     (tmp_path / "s.toml").write_text('base = "missing.toml"\n')
     with pytest.raises(ConfigError, match="base"):
-        from sim.sweep import load_sweep
+        from stc.app.sweep import load_sweep
 
         load_sweep(tmp_path / "s.toml")

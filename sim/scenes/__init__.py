@@ -1,38 +1,35 @@
-"""Scenes by name. Each module holds one workcell and its config dataclass."""
+"""Scenes by name. Each module holds one workcell and its config dataclass, and registers it.
+
+``@register_scene("polishing", config=PolishingConfig)`` on the scene class; a scene without a
+config table (``config=None``) takes only the robot's name. Nothing else lists the names.
+"""
 
 from __future__ import annotations
 
-import importlib
-
 from stc.config import build_dataclass
 from stc.errors import ConfigError
+from stc.registry import Registry
 
-#: name -> (module, scene class, config dataclass or None)
-SCENES = {
-    "empty": ("sim.scenes.base", "EmptyScene", None),
-    "polishing": ("sim.scenes.polishing", "PolishingScene", "PolishingConfig"),
-    "grinding": ("sim.scenes.belt", "BeltScene", "BeltConfig"),
-    "sanding": ("sim.scenes.sanding", "SandingScene", "SandingConfig"),
-    "sanding_vision": ("sim.vision", "VisionSanding", "VisionSandingConfig"),
-    "spray": ("sim.scenes.spray", "SprayScene", "SprayConfig"),
-}
+SCENES = Registry("scenario.name", ("sim.scenes",), noun="scene ")
+
+
+def register_scene(name: str, config: type | None):
+    """Class decorator: the scene ``name``, configured by the ``[scene]`` table as ``config``."""
+    return SCENES.register(name, config=config)
 
 
 def scene_names() -> list[str]:
-    return list(SCENES)
+    return SCENES.names()
 
 
 def make_scene(name: str, table: dict | None = None, robot: str = "sawyer"):
     """Build the scene ``name`` from its ``[scene]`` table (checked key by key)."""
-    if name not in SCENES:
-        raise ConfigError("scenario.name", f"unknown scene {name!r}; valid: {scene_names()}")
-    module, cls_name, cfg_name = SCENES[name]
-    mod = importlib.import_module(module)
-    cls = getattr(mod, cls_name)
-    if cfg_name is None:
+    entry = SCENES.get(name)
+    cls, cfg_cls = entry.obj, entry.info["config"]
+    if cfg_cls is None:
         table = dict(table or {})
         robot = table.pop("robot", robot)
         if table:
             raise ConfigError(f"scene.{next(iter(table))}", "unknown key; valid keys: ['robot']")
         return cls(robot)
-    return cls(build_dataclass(getattr(mod, cfg_name), table or {}, "scene"))
+    return cls(build_dataclass(cfg_cls, table or {}, "scene"))

@@ -8,6 +8,7 @@ import mujoco
 import numpy as np
 
 from sim.model import ArmSpec
+from sim.scenes import register_scene
 
 
 class Scene(Protocol):
@@ -31,6 +32,7 @@ class Scene(Protocol):
     def extras(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]: ...
 
 
+@register_scene("empty", config=None)
 class EmptyScene:
     """The arm alone (for servo and kinematics tests)."""
 

@@ -44,6 +44,7 @@ import numpy as np
 from scipy.interpolate import CubicSpline
 
 from sim.model import ArmSpec, ToolGeometry
+from sim.scenes import register_scene
 from stc.errors import ConfigError
 from stc.validate import require
 
@@ -130,6 +131,7 @@ class BeltConfig:
             raise ConfigError("scene.profile", "needs at least 2 knots with increasing s")
 
 
+@register_scene("grinding", config=BeltConfig)
 class BeltScene:
     """001's belt grinding wheel against the KR6's workpiece (see the module docstring)."""
 

@@ -31,6 +31,7 @@ import mujoco
 import numpy as np
 
 from sim.model import ArmSpec
+from sim.scenes import register_scene
 from stc.errors import ConfigError
 from stc.validate import require
 
@@ -119,6 +120,7 @@ class PolishingConfig:
             raise ConfigError("scene.stiffness_schedule", "needs increasing times and k > 0")
 
 
+@register_scene("polishing", config=PolishingConfig)
 class PolishingScene:
     """000's flexible sheet under the Sawyer's tool (see the module docstring)."""
 

@@ -25,6 +25,7 @@ import mujoco
 import numpy as np
 
 from sim.model import ArmSpec
+from sim.scenes import register_scene
 from sim.scenes.depth_camera import CameraConfig, DepthCamera, DepthFrame
 from sim.scenes.operator import Guide, Operator, Push, Release, Weight, validate_events
 from sim.scenes.panel import CurvedPanel
@@ -127,6 +128,7 @@ class SandingConfig:
         return (*self.weights, *self.pushes, *self.guides, *self.releases)
 
 
+@register_scene("sanding", config=SandingConfig)
 class SandingScene:
     """The cell of 002 for :class:`sim.plant.Plant` (the Scene protocol of ``sim.scenes.base``).
 

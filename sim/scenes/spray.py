@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from sim.model import ArmSpec
+from sim.scenes import register_scene
 from stc.errors import ConfigError
 from stc.papers.p003_tracking.params import FLOWER_AMPLITUDE, FLOWER_CENTRE
 from stc.robots.puma560 import NOZZLE
@@ -108,6 +109,7 @@ class SprayConfig:
         return self
 
 
+@register_scene("spray", config=SprayConfig)
 class SprayScene:
     """The cell of 003 for :class:`sim.plant.Plant` (the Scene protocol of ``sim.scenes.base``).
 

@@ -13,9 +13,9 @@ from pathlib import Path
 import pytest
 
 from sim.record import read_log
+from stc.app.cli import main
+from stc.app.outdir import LOCK_NAME, locked
 from stc.atomic import write_json_atomic
-from stc.cli import main
-from stc.outdir import LOCK_NAME, locked
 
 REPO = Path(__file__).resolve().parents[2]
 POLISHING = str(REPO / "examples" / "configs" / "polishing_sawyer.toml")
@@ -54,7 +54,7 @@ def strict_json(path: Path):
 def cli(*args, **kwargs):
     """``stc`` in a separate process, from the repository (its own code)."""
     return subprocess.Popen(
-        [sys.executable, "-m", "stc.cli", *args],
+        [sys.executable, "-m", "stc.app.cli", *args],
         cwd=REPO,
         stdout=subprocess.PIPE,
         stderr=subprocess.PIPE,
@@ -110,7 +110,7 @@ def test_a_replay_is_reused_only_for_its_own_config_and_stc_version(config, tmp_
     other = ["--set", 'compare.replay=["nosuch"]', "--out", str(out)]
     assert main(["run", config, *other]) == 2  # refused before the run, twice: never the
     assert main(["run", config, *other]) == 2  # earlier replay shown as this one's
-    monkeypatch.setattr("sim.run_folder.__version__", "99.0")  # another stc: nothing reused
+    monkeypatch.setattr("stc.app.run_folder.__version__", "99.0")  # another stc: nothing reused
     assert main(["run", config, "--out", str(out)]) == 0
     assert strict_json(out / "metrics.json")["reused_runs"] == []
 

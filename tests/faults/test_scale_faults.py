@@ -13,7 +13,7 @@ import pytest
 from solvers import available_backends, make_resolver
 from solvers.draws import PROFILES, draw_hierarchy, scale_levels
 from solvers.registry import cascade_resolver, compiled_cascades
-from stc.cli import main
+from stc.app.cli import main
 from stc.hierarchy import Hierarchy, Level, Task
 
 SCALES = (1e-300, 1e-154, 1e-16, 1e-12, 1e-10, 1e-8, 1e-6, 1e6, 1e12, 1e78, 1.3e154, 1e300)

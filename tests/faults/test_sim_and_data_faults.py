@@ -12,8 +12,8 @@ from sim.plant import Plant, SimulationDiverged
 from sim.record import RunLog, TornRecordWarning, read_log, write_manifest
 from sim.scenes.base import EmptyScene
 from solvers import make_resolver
+from stc.app.cli import main
 from stc.atomic import write_json_atomic
-from stc.cli import main
 from stc.controllers.hold_press import HoldPress, HoldPressParams
 from stc.errors import NonFiniteError
 from stc.measurement import Command

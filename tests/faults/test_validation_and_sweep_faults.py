@@ -7,9 +7,9 @@ import json
 
 import pytest
 
-from sim.experiment import run_experiment
-from sim.sweep import load_sweep
-from stc.cli import main
+from stc.app.cli import main
+from stc.app.experiment import run_experiment
+from stc.app.sweep import load_sweep
 from stc.config import load_config
 from stc.errors import ConfigError, OutOfSpace
 
@@ -75,7 +75,7 @@ def test_an_empty_out_and_a_non_number_free_space_bound_are_refused(tmp_path, ca
 
 
 def test_free_space_is_watched_during_the_run_and_it_stops_cleanly(config, tmp_path, monkeypatch):
-    monkeypatch.setattr("sim.experiment.SPACE_CHECK_BYTES", 4000)  # a check every few ticks
+    monkeypatch.setattr("stc.app.experiment.SPACE_CHECK_BYTES", 4000)  # a check every few ticks
     monkeypatch.setenv("STC_MIN_FREE_MB", str(10**12))  # "the disk filled" after the start
     out = tmp_path / "out"
     with pytest.raises(OutOfSpace, match="MiB free"):

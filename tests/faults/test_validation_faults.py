@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from solvers import make_resolver
-from stc.cli import main
+from stc.app.cli import main
 from stc.config import load_config
 from stc.design import check_002, design_000
 from stc.errors import ConfigError, ConfigTypeError, InputTypeError, InputValueError, ShapeError
@@ -28,7 +28,7 @@ def test_29_non_utf8_config_names_the_file_and_byte(tmp_path, capsys):
     [
         ("scenario.seed=-1", "scenario.seed"),
         ("equiv.seed=-5", "equiv.seed"),
-        ("plant.seed=-1", "plant.seed"),  # checked where the table is built (sim.experiment)
+        ("plant.seed=-1", "plant.seed"),  # checked where the table is built (stc.app.experiment)
     ],
 )
 def test_29_negative_seed_names_the_key(override, key):

@@ -14,11 +14,11 @@ pose tracking (eq. (23)), ``A_3 = J``, ``b_3 = p_dd_ref + K_d3 e_dot + K_p3 e + 
 position from the resumable four-stage cycle of :mod:`stc.papers.p002_cooperative_sanding.cycle`.
 ``qdd_c`` is integrated twice into a position command (Table 1, lines 32-33).
 
-``J`` is the analytic Jacobian of ``p = [x y z roll pitch yaw]`` (``R = Rx Ry Rz``), ``J_v`` its
-top three rows, ``J_n`` the geometric Jacobian in the tool frame. ``d``, ``n`` and the workpiece
-pose come from the measurement's extras: the vision estimate (``sim.vision``) or, with
-``sensing = "true"``, the scene's exact values. Derivatives are backward differences (Table 1,
-lines 8-11); angles are differenced and compared modulo 2 pi (the tool points down: roll ~ pi).
+``J`` is the analytic Jacobian of ``p = [x y z roll pitch yaw]`` (``R = Rx Ry Rz``), ``J_v`` its top
+three rows, ``J_n`` the geometric Jacobian in the tool frame. ``d``, ``n`` and the workpiece pose
+come from the measurement's extras: the vision estimate (``sim.scenes.sanding_vision``) or, with
+``sensing = "true"``, the scene's exact values. Derivatives are backward differences (Table 1, lines
+8-11); angles are differenced and compared modulo 2 pi (the tool points down: roll ~ pi).
 """
 
 from __future__ import annotations
@@ -71,7 +71,7 @@ class CooperativeSandingParams:
     K_p3: float = 2.0
     K_d3: float = 4.2
     cycle: CycleParams = field(default_factory=CycleParams)
-    sensing: str = "vision"  # "vision" (sim.vision extras) or "true" (the scene's truth)
+    sensing: str = "vision"  # "vision" (the estimate in the extras) or "true" (the truth)
     level_breakdown: bool = False  # also solve levels 1 and 1-2 alone, for Figs. 8 and 14
 
     def __post_init__(self):

@@ -1,7 +1,7 @@
 """Plots of a 003 run (``tracking`` controller), after 003 Figs. 5 and 7-12.
 
-``plot_tracking(out, labels)`` has the signature of :func:`sim.plots.plot_runs` and reads the run
-logs in ``out``; ``plots(out, records)`` draws one run's figures from its records.
+``plot_tracking(out, labels)`` has the signature of :func:`sim.plots.run.plot_runs` and reads the
+run logs in ``out``; ``plots(out, records)`` draws one run's figures from its records.
 """
 
 from __future__ import annotations
@@ -14,7 +14,8 @@ matplotlib.use("Agg")  # headless: files only
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from sim.plots import save_figure  # noqa: E402
+from sim.plots import register_plots  # noqa: E402
+from sim.plots.run import save_figure  # noqa: E402
 from sim.record import read_log  # noqa: E402
 from stc.papers.p003_tracking.constraints import PC_NAMES, rr_names  # noqa: E402
 from stc.papers.p003_tracking.params import TrackingParams  # noqa: E402
@@ -143,6 +144,7 @@ def plots(out: Path, records: list[dict], P: TrackingParams | None = None, other
     return written
 
 
+@register_plots("tracking")
 def plot_tracking(out: Path, labels: list[str], P: TrackingParams | None = None) -> list[str]:
     """003's figures of the first run in ``out``; the others' paths overlaid in Fig. 8."""
     runs = []

@@ -36,6 +36,7 @@ import mujoco
 import numpy as np
 import small_gicp
 
+from sim.scenes import register_scene
 from sim.scenes.panel import CurvedPanel
 from sim.scenes.sanding import SandingConfig, SandingScene
 from stc.errors import ConfigError
@@ -148,6 +149,7 @@ class VisionSandingConfig(SandingConfig):
         return self
 
 
+@register_scene("sanding_vision", config=VisionSandingConfig)
 class VisionSanding(SandingScene):
     """The sanding cell with 002's vision in the loop: extras ``d_vision``, ``n_vision``,
     ``panel_pose_vision`` (7: position, quaternion w x y z) and ``vision_inliers`` (fraction of

@@ -1,6 +1,6 @@
 """(b) of `stc bench`: the full control tick of every paper controller, inside its closed loop.
 
-Each example config is built as ``stc run`` builds it (:func:`sim.experiment.build_closed_loop`)
+Each example config is built as ``stc run`` builds it (:func:`stc.app.experiment.build_closed_loop`)
 and run for a few seconds; every ``controller.step`` is timed with ``perf_counter_ns`` (the
 tick: kinematics, rows, gains, solve, integration), and the solve's own time comes from the
 same ticks' ``info["solve_us"]``, so that "tick / solve" is a ratio of one run. Timing inside
@@ -17,7 +17,7 @@ import numpy as np
 
 from stc.config import ResolverConfig, load_config
 
-CONFIGS = Path(__file__).parent.parent / "examples" / "configs"
+CONFIGS = Path(__file__).parents[3] / "examples" / "configs"
 #: paper -> its example config (the paper's controller and scene)
 PAPER_CONFIGS = {
     "000": "polishing_sawyer.toml",
@@ -70,8 +70,8 @@ def tick_stats(step_ns: list[int], solve_us: list[float], repeats: int, warmup: 
 
 def paper_tick(paper: str, rcfg: ResolverConfig, ticks: int, repeats: int, warmup: int = 20):
     """Run ``paper``'s example for ``warmup + ticks`` ticks with ``rcfg``; its tick statistics."""
-    from sim.experiment import build_closed_loop
     from sim.loop import run_loop
+    from stc.app.experiment import build_closed_loop
 
     cfg = load_config(CONFIGS / PAPER_CONFIGS[paper])
     plant, controller, _, safety = build_closed_loop(cfg, rcfg, record=False)

@@ -1,15 +1,15 @@
 """Timing of the compiled 000 tick (stc.codegen) against the Python tick, in one run.
 
-Three figures on the same measurements (the ``tick_cases`` of sim/bench_run.py: the Sawyer home
-with noise and a -15 N wrench):
+Three figures on the same measurements (the ``tick_cases`` of stc/app/bench/run.py: the Sawyer
+home with noise and a -15 N wrench):
 
 - ``c_side``: the generated C function alone, timed in C (``clock_gettime`` around each call,
   so it includes one clock read, ~20-50 ns), cycling over the recorded inputs and states;
 - ``python_call``: ``CompiledTick000.step`` from Python (buffer copies, the ctypes call, the
-  ``Command``), timed with :func:`sim.bench.timed`;
+  ``Command``), timed with :func:`stc.app.bench.cases.timed`;
 - ``python_tick``: ``SurfaceTreatment.step`` with the pinv resolver, the same way.
 
-It lives in ``sim`` because it needs the pinv resolver and ``sim.bench.timed`` (``stc`` imports
+It lives in the application because it needs the pinv resolver (the formulation layer imports
 neither ``solvers`` nor ``sim``).
 """
 
@@ -17,8 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from sim.bench import summarize, timed  # summarize: the one definition of the figures
 from solvers import make_resolver
+from stc.app.bench.cases import summarize, timed  # summarize: the one definition of the figures
 from stc.codegen.compiled_tick import CompiledTick000
 from stc.measurement import Measurement
 from stc.papers.p000_polishing.controller import SurfaceTreatment, SurfaceTreatmentParams
@@ -28,7 +28,7 @@ TS = 0.02
 
 
 def tick_measurements(robot, count: int, seed: int = 3) -> list[Measurement]:
-    """The measurements of ``sim.bench_run.tick_cases``."""
+    """The measurements of ``stc.app.bench.run.tick_cases``."""
     rng = np.random.default_rng(seed)
     return [
         Measurement(

@@ -1,8 +1,8 @@
 """Plots of a 001 run (``belt_grinding`` controller or the ODE plant), after 001 Figs. 14-20, 28-34.
 
-``plot_grinding(out, labels)`` has the signature of :func:`sim.plots.plot_runs` and reads the first
-run's log and metrics in ``out``; ``plot_passes(out, traces, table, ...)`` draws the figures from
-per-pass time series (the ODE example calls it directly):
+``plot_grinding(out, labels)`` has the signature of :func:`sim.plots.run.plot_runs` and reads the
+first run's log and metrics in ``out``; ``plot_passes(out, traces, table, ...)`` draws the figures
+from per-pass time series (the ODE example calls it directly):
 
 - ``passes_force.png``: the normal force of iterations 0, 2, 4, 6, 8, 10 (001 Figs. 14-19, 28-33);
 - ``passes_error_stats.png``: mean, standard deviation and variance of ``|f_x - f_xd|`` and the
@@ -21,7 +21,8 @@ matplotlib.use("Agg")  # headless: files only
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from sim.plots import save_figure  # noqa: E402
+from sim.plots import register_plots  # noqa: E402
+from sim.plots.run import save_figure  # noqa: E402
 from sim.record import read_log  # noqa: E402
 from stc.papers.p001_belt_grinding.passes import PHASES  # noqa: E402
 
@@ -95,6 +96,7 @@ def plot_passes(
     return written
 
 
+@register_plots("belt_grinding")
 def plot_grinding(out: Path, labels: list[str], params=None) -> list[str]:
     """Read the first run of ``labels`` in ``out`` and draw its pass figures."""
     out = Path(out)

@@ -85,7 +85,7 @@ def load_sweep(path: Path) -> dict:
 def _config_key(sweep: dict, params: dict) -> str:
     """The point's whole config (base file, fixed and varied keys) and the stc version, hashed:
     a point is reused only if nothing that shapes it changed."""
-    from sim.run_folder import config_hash
+    from stc.app.run_folder import config_hash
     from stc.config import load_config
 
     overrides = [_override(k, v) for k, v in {**sweep["set"], **params}.items()]
@@ -136,7 +136,7 @@ def _override(key: str, value) -> str:
 
 def run_point(base: str, fixed: dict, point: dict, out: str, force: bool = False) -> dict:
     """One point, in a worker: run it, write ``result.json`` atomically, return the result."""
-    from sim.experiment import run_experiment
+    from stc.app.experiment import run_experiment
     from stc.config import load_config
 
     folder = Path(out) / "points" / point["id"]
@@ -205,7 +205,7 @@ def run_sweep(
             cluster.close()
     rows = [results[p["id"]] for p in design]
     table = write_table(out, rows, list(sweep["grid"]))
-    from sim.sweep_plot import plot_sweep
+    from stc.app.sweep_plot import plot_sweep
 
     plots = plot_sweep(out, rows, list(sweep["grid"]))
     summary = {

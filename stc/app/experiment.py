@@ -9,7 +9,6 @@ The main run records every tick's hierarchy (tick replay); each further resolver
 
 from __future__ import annotations
 
-import importlib
 import platform
 import sys
 import time
@@ -17,11 +16,16 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.build import build_closed_loop, preflight, replay_backends
 from sim.loop import run_loop
 from sim.plant import SimulationDiverged
 from sim.record import RunLog, mujoco_log, read_log, write_manifest
-from sim.run_folder import (
+from solvers.registry import cascade_resolver
+from solvers.replay import replay
+from stc import __version__
+from stc.app.build import build_closed_loop, preflight, replay_backends
+from stc.app.outdir import check_free_space, min_free_mb
+from stc.app.plots import MIN_FIGURE_TICKS, run_plots
+from stc.app.run_folder import (
     cached_replay,
     cached_run,
     config_hash,
@@ -29,25 +33,10 @@ from sim.run_folder import (
     replay_record,
     set_aside,
 )
-from solvers.registry import cascade_resolver
-from solvers.replay import replay
-from stc import __version__
 from stc.atomic import write_json_atomic
-from stc.config import Config, ResolverConfig, build_dataclass, resolver_from_spec
-from stc.controllers import controller_classes
+from stc.config import Config, ResolverConfig, resolver_from_spec
 from stc.errors import Interrupted, RunAborted, StcError
-from stc.outdir import check_free_space, min_free_mb
 
-#: controller name -> "module:function(out, labels, params) -> [file names]" of its figures
-CONTROLLER_PLOTS = {
-    "tracking": "sim.plots_tracking:plot_tracking",
-    "cooperative_sanding": "sim.plots_002:plot_sanding",
-    "belt_grinding": "sim.plots_grinding:plot_grinding",
-}
-
-
-#: a controller's own figures (phases, windows, rates) need a trajectory: fewer ticks, none
-MIN_FIGURE_TICKS = 2
 #: free space is checked again after every this many bytes of tick log (a long run must stop
 #: cleanly when the disk fills, not only be checked at its start)
 SPACE_CHECK_BYTES = 2**20
@@ -189,7 +178,7 @@ def _run_job(cfg: Config, out: Path, progress_factory, force: bool) -> dict:
             for k, v in other.items():
                 metrics[f"{rcfg.label}/{k}"] = v
         write_json_atomic(out / "metrics.json", metrics)
-        manifest["plots"] = _plots(cfg, out, metrics)
+        manifest["plots"] = run_plots(cfg, out, metrics)
         manifest["status"] = "aborted" if metrics.get("aborted") else "finished"
     except (KeyboardInterrupt, Interrupted) as exc:  # files closed on the way out; say so
         manifest["status"] = f"interrupted: {getattr(exc, 'signame', 'SIGINT')}"
@@ -205,22 +194,6 @@ def _run_job(cfg: Config, out: Path, progress_factory, force: bool) -> dict:
         manifest["metrics"] = metrics
         write_manifest(out, manifest)
     return metrics
-
-
-def _plots(cfg: Config, out: Path, metrics: dict) -> list[str]:
-    """The generic figures of every run, then the controller's own (needing a trajectory)."""
-    from sim.plots import plot_runs
-
-    labels = [cfg.resolver.label, *cfg.compare.closed_loop]
-    plots = plot_runs(out, labels)
-    ticks = [metrics.get("ticks", 0)] + [metrics.get(f"{lab}/ticks", 0) for lab in labels[1:]]
-    if cfg.scenario.controller in CONTROLLER_PLOTS and min(ticks) >= MIN_FIGURE_TICKS:
-        module, func = CONTROLLER_PLOTS[cfg.scenario.controller].split(":")
-        _, params_cls = controller_classes(cfg.scenario.controller)
-        params = build_dataclass(params_cls, cfg.controller, "controller")
-        plot = getattr(importlib.import_module(module), func)
-        plots += plot(out, labels, params)
-    return plots
 
 
 def metrics_table(metrics: dict, labels: list[str]) -> str:

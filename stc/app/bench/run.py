@@ -1,4 +1,4 @@
-"""The `stc bench` job: the cases of :mod:`sim.bench`, the peers, a plot and ``bench.json``."""
+"""The `stc bench` job: the cases of :mod:`stc.app.bench.cases`, peers, a plot, ``bench.json``."""
 
 from __future__ import annotations
 
@@ -8,7 +8,9 @@ from pathlib import Path
 
 import numpy as np
 
-from sim.bench import (
+from solvers import make_resolver
+from solvers.draws import relative_disagreement
+from stc.app.bench.cases import (
     label,
     machine,
     resolver_specs,
@@ -17,11 +19,9 @@ from sim.bench import (
     timed,
     timed_interleaved,
 )
-from sim.bench_peers import peer_callables
-from sim.bench_targets import evaluate
-from sim.bench_ticks import PAPER_CONFIGS, paper_tick
-from solvers import make_resolver
-from solvers.draws import relative_disagreement
+from stc.app.bench.peers import peer_callables
+from stc.app.bench.targets import evaluate
+from stc.app.bench.ticks import PAPER_CONFIGS, paper_tick
 from stc.atomic import write_json_atomic
 from stc.config import ResolverConfig
 
@@ -33,8 +33,8 @@ def _say(text: str) -> None:
 
 def solve_and_peer_cases(quick: bool, count: int, repeats: int) -> tuple[list[dict], list[dict]]:
     """(a) the 000-shaped 7-DOF, 3-level solve per resolver and backend, with each answer's
-    largest relative disagreement with the compiled pinv on the same hierarchies, and (d) the
-    peers, all timed interleaved (:func:`sim.bench.timed_interleaved`): their ratios are the
+    largest relative disagreement with the compiled pinv on the same hierarchies, and (d) the peers,
+    all timed interleaved (:func:`stc.app.bench.cases.timed_interleaved`): their ratios are the
     figures of the benchmark issue."""
     hs = sawyer_hierarchies(count)
     reference = [make_resolver("pinv").solve(h).x for h in hs]
@@ -83,7 +83,7 @@ def tick_cases(quick: bool, repeats: int) -> list[dict]:
 def compiled_tick_cases(count: int, repeats: int) -> list[dict]:
     """The compiled 000 tick (stc.codegen): C-side and called from Python, on the same
     measurements as the Python tick beside it. Without a C compiler: recorded, not measured."""
-    from sim.codegen_bench import bench_compiled_tick
+    from stc.app.bench.codegen import bench_compiled_tick
     from stc.errors import CompileError
 
     try:
@@ -138,7 +138,7 @@ def closed_loop_speed(seconds: float) -> dict:
     from stc.config import build_dataclass, load_config
     from stc.papers.p000_polishing.controller import SurfaceTreatment, SurfaceTreatmentParams
 
-    cfg = load_config(Path(__file__).parent.parent / "examples/configs/polishing_sawyer.toml")
+    cfg = load_config(Path(__file__).parents[3] / "examples/configs/polishing_sawyer.toml")
     plant = Plant(
         make_scene("polishing", cfg.scene), build_dataclass(PlantConfig, cfg.plant, "plant")
     )
@@ -173,7 +173,7 @@ def run_bench(out: Path, quick: bool) -> dict:
     data["targets"] = evaluate(data)
     data["wall_s"] = time.time() - t0
     write_json_atomic(out / "bench.json", data)
-    from sim.bench_plot import plot_bench
+    from stc.app.bench.plot import plot_bench
 
     data["plot"] = plot_bench(out, data)
     return data

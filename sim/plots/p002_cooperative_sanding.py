@@ -1,6 +1,6 @@
 """Plots of a 002 run folder, after the paper's figures (Figs. 5-8, 10-14, and the cycle of 15).
 
-``plot_sanding(out, labels, params)`` (for ``CONTROLLER_PLOTS`` of ``sim.experiment``) reads the
+``plot_sanding(out, labels, params)`` (registered for ``cooperative_sanding``) reads the
 run logs of ``out`` (the main run first) and writes:
 
 - ``approach.png`` (Fig. 5a): ``F_z`` and ``C_3z v_n,z``; ``d`` (true, vision); activation.
@@ -12,7 +12,7 @@ run logs of ``out`` (the main run first) and writes:
 - ``guidance.png`` (Fig. 12): ``C_3 v_n`` against ``F``: linear x, y, z and angular z.
 - ``cycle.png`` (experiment 3): mode, stage and target of the automatic cycle, and ``d``.
 
-Run it on a folder with ``python -m sim.plots_002 DIR [LABEL ...]``.
+Run it on a folder with ``python -m sim.plots.run.p002_cooperative_sanding DIR [LABEL ...]``.
 """
 
 from __future__ import annotations
@@ -26,7 +26,8 @@ matplotlib.use("Agg")  # headless: files only
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
-from sim.plots import save_figure  # noqa: E402
+from sim.plots import register_plots  # noqa: E402
+from sim.plots.run import save_figure  # noqa: E402
 from sim.record import read_log  # noqa: E402
 from stc.papers.p002_cooperative_sanding.controller import CooperativeSandingParams  # noqa: E402
 from stc.rotations import quat_matrix  # noqa: E402
@@ -42,6 +43,7 @@ def _stack(n: int, height: float = 2.0):
     return fig, np.atleast_1d(axes)
 
 
+@register_plots("cooperative_sanding")
 def plot_sanding(
     out: Path, labels: list[str], P: CooperativeSandingParams | None = None
 ) -> list[str]:

@@ -13,9 +13,9 @@ import sys
 import threading
 from pathlib import Path
 
+from stc.app.outdir import locked, out_dir
 from stc.atomic import write_json_atomic
 from stc.errors import Interrupted, StcError
-from stc.outdir import locked, out_dir
 
 
 def _out(path: str):
@@ -88,8 +88,8 @@ def _equiv(args, cfg, out: Path) -> int:
 
 
 def cmd_run(args) -> int:
-    from sim.experiment import metrics_table, run_experiment
     from solvers.equivalence import stderr_progress
+    from stc.app.experiment import metrics_table, run_experiment
     from stc.config import load_config
 
     cfg = load_config(args.config, args.set)
@@ -107,7 +107,7 @@ def cmd_run(args) -> int:
 
 
 def cmd_bench(args) -> int:
-    from sim.bench_run import run_bench
+    from stc.app.bench.run import run_bench
 
     with _out(args.out) as out:
         data = run_bench(out, quick=args.quick)
@@ -124,7 +124,7 @@ def cmd_bench(args) -> int:
             f"{'peer':10s} {p['name']:36s} {p['median_us']:10.1f} {p['p99_us']:9.1f} "
             f"{p.get('best_repeat_us', nan):9.1f}"
         )
-    from sim.bench_targets import table
+    from stc.app.bench.targets import table
 
     print(table(data["targets"]))
     print(f"wrote {out / 'bench.json'} and {out / data['plot']} in {data['wall_s']:.0f} s")
@@ -169,7 +169,7 @@ def cmd_design(args) -> int:
 
 
 def cmd_sweep(args) -> int:
-    from sim.sweep import run_sweep
+    from stc.app.sweep import run_sweep
 
     with _out(args.out) as out:
         s = run_sweep(

@@ -10,8 +10,8 @@ from __future__ import annotations
 import sys
 from collections.abc import Callable
 
-from sim.bench import sawyer_hierarchies
 from solvers import make_resolver
+from stc.app.bench.cases import sawyer_hierarchies
 
 
 def _say(text: str) -> None:
