@@ -2,7 +2,7 @@
 
 Level ``i`` minimises its residual while the levels above keep their optimal residuals. Posed
 literally (``min ||A_i x - b_i||^2`` under ``A_j x = A_j x_j*``) the Hessian is singular and the
-frozen rows are linearly dependent; solvers then fail or drift (design.md, "Measured pitfalls").
+frozen rows are linearly dependent; solvers then fail or drift (docs/formulations.md).
 So the level's optimum is written through the rank decision that the pseudoinverse takes
 (:func:`solvers.linalg.truncated_svd` of the level's rows in the free space ``Z`` of the levels
 above, ``A_i Z = U S V^T``): its optimal set is ``U_r^T (A_i x - b_i) = 0`` within that space, and

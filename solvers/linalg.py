@@ -1,7 +1,7 @@
 """The rank decision shared by both resolvers.
 
 Both formulations must drop exactly the same directions, otherwise they solve different problems
-(design.md, "The two formulations"). Every truncated SVD in ``solvers/`` goes through
+(docs/formulations.md). Every truncated SVD in ``solvers/`` goes through
 :func:`truncated_svd`.
 """
 

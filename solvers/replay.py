@@ -2,7 +2,7 @@
 
 Wrapping the resolver a controller holds records each tick's exact inputs; replaying them
 through other resolvers compares formulations on identical hierarchies, with no change to the
-controller or the loop (design.md, "The per-tick data flow").
+controller or the loop: the replay sees what the controller asked, tick by tick.
 """
 
 from __future__ import annotations

@@ -48,7 +48,7 @@ class Backend:
             "eps_rel": 1e-13,
             "max_iter": max_iter,
             # The dual-infeasibility test is ||H dx|| <= eps_dual_inf * ||dx|| (scaled); at tight
-            # eps_abs it fired falsely on a third of cascade ticks (docs: design.md, pitfalls).
+            # eps_abs it fired falsely on a third of cascade ticks (measured).
             # Our QPs have a PD Hessian, so they are never unbounded: with 0 the test cannot
             # pass (it would need H dx == 0 exactly). Primal infeasibility is still detected.
             "eps_dual_inf": 0.0,

@@ -7,7 +7,7 @@ at shoulder height (d1 = 0): ``build(base_at_shoulder=True)`` gives that frame (
 ``Tz(-d1)``, which commutes with ``Rz(q1)``, so the pose equals the d1 = 0 table), the frame of
 003's path (eq. 40) and planes.
 
-Tool of 003 (section 7.3 ix and papers.md "Readings checked here"): the tracked point lies on
+Tool of 003 (section 7.3 ix; docs/reproduction_003.md, set-up): the tracked point lies on
 the last joint axis 0.45 m beyond the wrist centre (nozzle 0.2 m, stand-off 0.25 m); the last
 DH frame is at the wrist centre (d6 = 0), so the tool is ``Tz(0.45)``.
 """

@@ -15,7 +15,8 @@ tilting the face makes a restoring torque: ``dF/ds = -K_s`` with ``K_s > 0``. Th
 ours the folded stiffness is negative, hence ``A_1 = -K_c H J_n`` (docs/controllers/000.md).
 
 Derivatives are backward differences, as in the pseudo-code (lines 4-7). The reading of eq. (30)
-is the paper's equation (the pseudo-code's line 9 has the error signs flipped; papers.md).
+is the paper's equation (the pseudo-code's line 9 has the error signs flipped;
+docs/controllers/000.md).
 """
 
 from __future__ import annotations

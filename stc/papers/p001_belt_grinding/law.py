@@ -1,7 +1,7 @@
 """001: the adaptive sliding-mode iterative force law (eq. 15-24) with its learning memory.
 
 The law turns the grinding normal force ``f_x`` into the normal offset ``Delta a_p`` of the tool
-path (001 section 4.1, the dots lost in the text read back as in papers.md):
+path (001 section 4.1, the dots lost in the text read back; docs/reproduction_001.md):
 
 .. math::
     e_x = f_x - f_{xd} \\quad (16), \\qquad S_x = \\lambda e_x + \\dot e_x \\quad (18), \\qquad
@@ -27,7 +27,7 @@ Readings (docs/reproduction_001.md gives the reasons):
 - derivatives: ``e_x`` goes through a second-order state-variable filter (``filter_hz``,
   ``filter_zeta``) that gives the smoothed error and its first two derivatives consistently;
   ``de_i/dt = -(lambda de_x/dt + d2e_x/dt2)``. Raw backward differences at 1 ms amplify the
-  sensor noise twice (papers.md, Caution).
+  sensor noise twice (docs/reproduction_001.md).
 - output: 001 updates its output every 100 ms (``output_period_s``); ``Delta a_p`` is latched at
   that rate. ``offset = "absolute"`` applies it as the offset itself (a proportional law, with
   a steady error); ``"increment"`` adds it to the offset at each output (an integrating law).
