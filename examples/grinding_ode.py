@@ -7,7 +7,7 @@ each alternative reading of the paper (docs/reproduction_001.md). The law, the g
 the curved profile come from the same config file as the MuJoCo run, so the two plants see the same
 controller. Writes ``results.json`` (per variant and workpiece: the per-pass figures and the
 reductions), prints the table, and draws the pass figures of the config's reading
-(``sim.plots.run.p001_belt_grinding``) under ``<out>/<workpiece>/``.
+(``sim.plots.p001_belt_grinding``) under ``<out>/<workpiece>/``.
 
 Usage::
 
@@ -126,7 +126,7 @@ def main(argv=None) -> int:
                         f"{summary['p2p_steady_N_last']:6.2f} N  sat {summary['offset_saturated']}"
                     )
                 if name == "paper" and learning and not args.no_plots:
-                    from sim.plots.run.p001_belt_grinding import plot_passes
+                    from sim.plots.p001_belt_grinding import plot_passes
 
                     table = {
                         "mean": summary["mean_abs_error_N"],

@@ -5,8 +5,8 @@ import math
 from pathlib import Path
 
 import pytest
-from sim.plots.run.p001_belt_grinding import plot_grinding
 
+from sim.plots.p001_belt_grinding import plot_grinding
 from stc.app.cli import main
 
 CONFIG = Path(__file__).parent.parent / "examples" / "configs" / "grinding_belt.toml"

@@ -72,7 +72,7 @@ def test_pinv_and_cascade_agree_tick_by_tick(approach):
 
 
 def test_the_run_writes_the_002_figures(approach):
-    from sim.plots.run.p002_cooperative_sanding import plot_sanding
+    from sim.plots.p002_cooperative_sanding import plot_sanding
 
     _, out = approach
     names = plot_sanding(out, ["pinv"])

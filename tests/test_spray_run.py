@@ -97,7 +97,7 @@ def test_replay_through_a_qp_backend_agrees_with_pinv(measured):
 
 def test_the_run_writes_003s_figures(measured):
     _, out = measured
-    from sim.plots.run.p003_tracking import plot_tracking
+    from sim.plots.p003_tracking import plot_tracking
 
     names = plot_tracking(out, ["pinv"])
     assert len(names) == 7 and all((out / n).stat().st_size > 0 for n in names)

@@ -12,7 +12,7 @@ run logs of ``out`` (the main run first) and writes:
 - ``guidance.png`` (Fig. 12): ``C_3 v_n`` against ``F``: linear x, y, z and angular z.
 - ``cycle.png`` (experiment 3): mode, stage and target of the automatic cycle, and ``d``.
 
-Run it on a folder with ``python -m sim.plots.run.p002_cooperative_sanding DIR [LABEL ...]``.
+Run it on a folder with ``python -m sim.plots.p002_cooperative_sanding DIR [LABEL ...]``.
 """
 
 from __future__ import annotations
