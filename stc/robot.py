@@ -16,9 +16,8 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from stc.analytic import tool_state_into
 from stc.errors import RobotModelError
-from stc.rpy import _rpy_from_quat, quat_to_rpy, rpy_rate_matrix, rpy_to_matrix  # noqa: F401
+from stc.rotations import rpy_from_quat, tool_state_into
 from stc.validate import as_finite
 
 
@@ -263,7 +262,7 @@ class Robot:
     def _rpy(self) -> np.ndarray:
         # Python floats: arithmetic on numpy scalars costs several times more, same IEEE results
         quat = pin.Quaternion(self.data.oMf[self._fid["tool"]].rotation).coeffs()
-        return _rpy_from_quat(*quat.tolist())
+        return rpy_from_quat(*quat.tolist())
 
     def rpy(self, q) -> np.ndarray:
         """Roll-pitch-yaw of the tool, via its quaternion as in 000's pseudo-code."""
@@ -303,7 +302,7 @@ class Robot:
         oMf = self.data.oMf[fid]
         J, pose = np.empty((6, self.n)), np.empty(6)
         quat = pin.Quaternion(oMf.rotation).coeffs()
-        tool_state_into(oMf.rotation, oMf.translation, quat, Jn, J, pose)  # stc.analytic
+        tool_state_into(oMf.rotation, oMf.translation, quat, Jn, J, pose)  # stc.rotations
         return Jn, J, pose
 
     def joint_origins(self, q) -> np.ndarray:

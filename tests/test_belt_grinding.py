@@ -6,8 +6,8 @@ from pathlib import Path
 
 import pytest
 
-from sim.plots_grinding import plot_grinding
-from stc.cli import main
+from sim.plots.p001_belt_grinding import plot_grinding
+from stc.app.cli import main
 
 CONFIG = Path(__file__).parent.parent / "examples" / "configs" / "grinding_belt.toml"
 # 60 mm passes (2.4 s of grind), a short lead-in and return: 0.5 s + 3.5 s per pass

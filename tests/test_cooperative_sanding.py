@@ -13,14 +13,19 @@ import pytest
 
 from sim.plant import Plant, PlantConfig
 from sim.scenes.sanding import PanelMove
-from sim.vision import VisionSanding, VisionSandingConfig
-from stc.cli import main
-from stc.constraints import approach_constraint, boundary_constraint, superellipse
-from stc.controllers.cooperative_sanding import CooperativeSandingParams, quat_matrix
-from stc.controllers.sanding_cycle import AutomaticCycle, CycleParams
+from sim.scenes.sanding_vision import VisionSanding, VisionSandingConfig
+from stc.app.cli import main
 from stc.errors import ConfigError
 from stc.measurement import Command
+from stc.papers.p002_cooperative_sanding.constraints import (
+    approach_constraint,
+    boundary_constraint,
+    superellipse,
+)
+from stc.papers.p002_cooperative_sanding.controller import CooperativeSandingParams
+from stc.papers.p002_cooperative_sanding.cycle import AutomaticCycle, CycleParams
 from stc.robots import get_robot
+from stc.rotations import quat_matrix
 
 CONFIGS = Path(__file__).parent.parent / "examples" / "configs"
 FAST = ["--set", "scenario.name=sanding", "--set", 'controller.sensing="true"']
@@ -67,7 +72,7 @@ def test_pinv_and_cascade_agree_tick_by_tick(approach):
 
 
 def test_the_run_writes_the_002_figures(approach):
-    from sim.plots_002 import plot_sanding
+    from sim.plots.p002_cooperative_sanding import plot_sanding
 
     _, out = approach
     names = plot_sanding(out, ["pinv"])

@@ -5,7 +5,7 @@ import numpy as np
 import pytest
 
 from solvers import make_resolver
-from stc.cli import main
+from stc.app.cli import main
 from stc.config import load_config
 from stc.design import check_002, design_000
 from stc.errors import ConfigError, ConfigTypeError, InputTypeError, InputValueError, ShapeError
@@ -28,7 +28,7 @@ def test_29_non_utf8_config_names_the_file_and_byte(tmp_path, capsys):
     [
         ("scenario.seed=-1", "scenario.seed"),
         ("equiv.seed=-5", "equiv.seed"),
-        ("plant.seed=-1", "plant.seed"),  # checked where the table is built (sim.experiment)
+        ("plant.seed=-1", "plant.seed"),  # checked where the table is built (stc.app.experiment)
     ],
 )
 def test_29_negative_seed_names_the_key(override, key):
@@ -84,7 +84,7 @@ def test_30_complex_and_string_arrays_are_type_errors(A, needle):
 def test_30_config_strings_where_numbers_belong_are_type_errors():
     with pytest.raises(ConfigTypeError, match=r"'controller.Kc\[0\]'.*number, got str '0.1'"):
         from stc.config import build_dataclass
-        from stc.controllers.surface_treatment import SurfaceTreatmentParams
+        from stc.papers.p000_polishing.controller import SurfaceTreatmentParams
 
         build_dataclass(SurfaceTreatmentParams, {"Kc": ["0.1", "0.1", "0.1"]}, "controller")
     with pytest.raises(ConfigTypeError, match=r"'resolver.rtol'.*got str '0.1'"):

@@ -1,0 +1,179 @@
+"""The `stc bench` job: the cases of :mod:`stc.app.bench.cases`, peers, a plot, ``bench.json``."""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from solvers import make_resolver
+from solvers.draws import relative_disagreement
+from stc.app.bench.cases import (
+    label,
+    machine,
+    resolver_specs,
+    sawyer_hierarchies,
+    scaled_hierarchies,
+    timed,
+    timed_interleaved,
+)
+from stc.app.bench.peers import peer_callables
+from stc.app.bench.targets import evaluate
+from stc.app.bench.ticks import PAPER_CONFIGS, paper_tick
+from stc.atomic import write_json_atomic
+from stc.config import ResolverConfig
+
+
+def _say(text: str) -> None:
+    sys.stderr.write(text + "\n")
+    sys.stderr.flush()
+
+
+def solve_and_peer_cases(quick: bool, count: int, repeats: int) -> tuple[list[dict], list[dict]]:
+    """(a) the 000-shaped 7-DOF, 3-level solve per resolver and backend, with each answer's
+    largest relative disagreement with the compiled pinv on the same hierarchies, and (d) the peers,
+    all timed interleaved (:func:`stc.app.bench.cases.timed_interleaved`): their ratios are the
+    figures of the benchmark issue."""
+    hs = sawyer_hierarchies(count)
+    reference = [make_resolver("pinv").solve(h).x for h in hs]
+    fns, metas = {}, {}
+    for method, backend, opts in resolver_specs(quick):
+        r = make_resolver(method, backend=backend, **opts)
+        key = label(method, backend, opts)
+        pairs = zip(hs, reference, strict=True)
+        rel = max(relative_disagreement(r.solve(h).x, x) for h, x in pairs)
+        fns[key] = lambda i, r=r: r.solve(hs[i])
+        metas[key] = {"name": "solve_000", "resolver": key, "backend": backend or "none",
+                      "n": 7, "levels": 3, "max_rel_vs_pinv": rel}  # fmt: skip
+    peer_keys = []
+    for meta, fn in peer_callables(get_sawyer(), count):
+        fns[meta["name"]], metas[meta["name"]] = fn, meta
+        peer_keys.append(meta["name"])
+    stats = timed_interleaved(fns, count, repeats, warmup=20)
+    cases, peers = [], []
+    for key, meta in metas.items():
+        entry = {**meta, **stats[key]}
+        (peers if key in peer_keys else cases).append(entry)
+        extra = f"  (vs pinv {meta['max_rel_vs_pinv']:.1e})" if key not in peer_keys else ""
+        _say(f"  {'peer' if key in peer_keys else 'solve_000':9s} {key:36s} "
+             f"{entry['median_us']:9.1f} us{extra}")  # fmt: skip
+    return cases, peers
+
+
+def tick_cases(quick: bool, repeats: int) -> list[dict]:
+    """(b) the full control tick of each paper controller, timed inside its closed loop."""
+    ticks = 100 if quick else 500
+    papers = ("000",) if quick else tuple(PAPER_CONFIGS)
+    from solvers.registry import compiled_cascades
+
+    resolvers = [ResolverConfig(), ResolverConfig(method="cascade", backend="daqp")]
+    resolvers += [ResolverConfig(method="cascade", backend=b) for b in compiled_cascades()]
+    cases = []
+    for paper in papers:
+        for rcfg in resolvers:
+            c = paper_tick(paper, rcfg, ticks, repeats)
+            cases.append(c)
+            _say(f"  tick_{paper}  {c['resolver']:28s} {c['median_us']:9.1f} us "
+                 f"(solve {c['solve_median_us']:.1f} us, x{c['tick_over_solve']:.1f})")  # fmt: skip
+    return cases
+
+
+def compiled_tick_cases(count: int, repeats: int) -> list[dict]:
+    """The compiled 000 tick (stc.codegen): C-side and called from Python, on the same
+    measurements as the Python tick beside it. Without a C compiler: recorded, not measured."""
+    from stc.app.bench.codegen import bench_compiled_tick
+    from stc.errors import CompileError
+
+    try:
+        data = bench_compiled_tick(count, repeats)
+    except CompileError as exc:
+        _say(f"  tick_000  compiled: not measured ({exc})")
+        return []
+    cases = []
+    for key, name in (("c_side", "compiled:c"), ("python_call", "compiled:python-call"),
+                      ("python_tick", "pinv:same-measurements")):  # fmt: skip
+        cases.append({"name": "tick_000", "resolver": name, "backend": "none", "n": data["n"],
+                      "levels": 3, "fallback_fraction": data["fallback_fraction"],
+                      **data[key]})  # fmt: skip
+        _say(f"  tick_000  {name:28s} {data[key]['median_us']:9.2f} us")
+    return cases
+
+
+def get_sawyer():
+    from stc.robots import get_robot
+
+    return get_robot("sawyer", tool_length=0.032)
+
+
+def scaling_cases(quick: bool, repeats: int) -> tuple[list[dict], dict]:
+    """(c) n = 7, 14, 30, 60 variables x 3, 6, 10 levels; growth exponent of the median in n."""
+    cases, fits = [], {}
+    count = 30 if quick else 100
+    for method, backend in (("pinv", None), ("cascade", "daqp")):
+        name = "pinv" if method == "pinv" else f"cascade:{backend}"
+        r = make_resolver(method, backend=backend)
+        for levels in (3, 6, 10):
+            ns, meds = [], []
+            for n in (7, 14, 30, 60):
+                hs = scaled_hierarchies(n, levels, count)
+                stats = timed(lambda i, r=r, hs=hs: r.solve(hs[i]), count, repeats, warmup=5)
+                cases.append({"name": "scaling", "resolver": name, "backend": backend or "none",
+                              "n": n, "levels": levels, **stats})  # fmt: skip
+                ns.append(n)
+                meds.append(stats["median_us"])
+            slope = float(np.polyfit(np.log(ns), np.log(meds), 1)[0])
+            fits[f"{name}/levels={levels}"] = slope
+            _say(f"  scaling   {name:16s} levels={levels:2d} exponent {slope:.2f} "
+                 f"(n=60: {meds[-1]:.0f} us)")  # fmt: skip
+    return cases, fits
+
+
+def closed_loop_speed(seconds: float) -> dict:
+    """Simulated seconds per wall second of the 000 polishing run (pinv)."""
+    from sim.loop import run_loop
+    from sim.plant import Plant, PlantConfig
+    from sim.scenes import make_scene
+    from stc.config import build_dataclass, load_config
+    from stc.papers.p000_polishing.controller import SurfaceTreatment, SurfaceTreatmentParams
+
+    cfg = load_config(Path(__file__).parents[3] / "examples/configs/polishing_sawyer.toml")
+    plant = Plant(
+        make_scene("polishing", cfg.scene), build_dataclass(PlantConfig, cfg.plant, "plant")
+    )
+    params = build_dataclass(SurfaceTreatmentParams, cfg.controller, "controller")
+    ctrl = SurfaceTreatment(plant.robot, params, make_resolver("pinv"), plant.config.Ts)
+    result = run_loop(plant, ctrl, seconds)
+    steps = result.ticks * plant.substeps
+    out = {"sim_s": result.sim_time_s, "wall_s": result.wall_time_s,
+           "realtime_factor": result.realtime_factor,
+           "physics_steps_per_s": steps / result.wall_time_s}  # fmt: skip
+    _say(f"  closed loop polishing: {out['realtime_factor']:.1f} x real time, "
+         f"{out['physics_steps_per_s']:.0f} physics steps/s")  # fmt: skip
+    return out
+
+
+def run_bench(out: Path, quick: bool) -> dict:
+    t0 = time.time()
+    count, repeats = (100, 3) if quick else (300, 5)
+    _say("stc bench" + (" --quick" if quick else "") + ": timing ...")
+    solve, peers = solve_and_peer_cases(quick, count, repeats)
+    cases = solve + tick_cases(quick, repeats)
+    cases += compiled_tick_cases(count, repeats)
+    scaling, fits = scaling_cases(quick, repeats)
+    data = {
+        "machine": machine(),
+        "quick": quick,
+        "cases": cases + scaling,
+        "scaling_exponent": fits,
+        "peers": peers,
+        "closed_loop": closed_loop_speed(2.0 if quick else 10.0),
+    }
+    data["targets"] = evaluate(data)
+    data["wall_s"] = time.time() - t0
+    write_json_atomic(out / "bench.json", data)
+    from stc.app.bench.plot import plot_bench
+
+    data["plot"] = plot_bench(out, data)
+    return data

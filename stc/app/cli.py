@@ -1,0 +1,288 @@
+"""The ``stc`` command: ``stc backends | equiv | run | bench | design | sweep``.
+
+This is the application entry point, the one module of ``stc`` that wires in ``solvers`` (and,
+later, ``sim``); it imports them lazily so that ``stc --help`` stays fast.
+"""
+
+from __future__ import annotations
+
+import argparse
+import dataclasses
+import signal
+import sys
+import threading
+from pathlib import Path
+
+from stc.app.outdir import locked, out_dir
+from stc.atomic import write_json_atomic
+from stc.errors import Interrupted, StcError
+
+
+def _out(path: str):
+    """``--out`` checked (writable, room, not empty) and locked for the whole command."""
+    return locked(out_dir(path))
+
+
+def cmd_backends(args) -> int:
+    from solvers import qp
+
+    data = {"available": qp.available(), "missing": qp.missing()}
+    here = set(qp.available(experimental=True))
+    data["experimental"] = {k: v for k, v in qp.EXPERIMENTAL.items() if k in here}
+    for name in data["available"]:
+        print(f"  {name}")
+    from solvers.registry import compiled_cascades
+
+    data["compiled_cascades"] = compiled_cascades()
+    for name in data["compiled_cascades"]:
+        print(f"  {name:24s} compiled cascade (reduced form only; backend = {name!r})")
+    for name, why in data["experimental"].items():
+        print(f"  {name:24s} experimental, not certified: {why}")
+    for name, extra in data["missing"].items():
+        print(f"  {name:24s} missing (pip install {extra})")
+    with _out(args.out) as out:
+        write_json_atomic(out / "backends.json", data)
+    return 0
+
+
+def cmd_equiv(args) -> int:
+    from stc.config import load_config
+
+    cfg = load_config(args.config, args.set)
+    with _out(args.out) as out:
+        return _equiv(args, cfg, out)
+
+
+def _equiv(args, cfg, out: Path) -> int:
+    from solvers.equivalence import format_table, passes, run_equivalence, stderr_progress
+
+    # the command line's values pass the config's own checks (draws >= 1, seed >= 0, tolerance
+    # finite in [0, 1]: a check with no draw or an infinite tolerance cannot fail)
+    given = {"draws": args.draws, "seed": args.seed, "tolerance": args.tolerance}
+    equiv = dataclasses.replace(cfg.equiv, **{k: v for k, v in given.items() if v is not None})
+    equiv.validate()
+    draws, seed, tol = equiv.draws, equiv.seed, equiv.tolerance
+    forms = ("reduced", "frozen") if args.form == "both" else (args.form,)
+    results = run_equivalence(
+        draws=draws,
+        seed=seed,
+        rtol=cfg.resolver.rtol,
+        backends=args.backend or None,
+        forms=forms,
+        progress=stderr_progress("equiv"),
+        profile=args.profile,
+    )
+    print(format_table(results, tol))
+    ok = all(passes(e, tol) for e in results.values())
+    data = {
+        "tolerance": tol,
+        "seed": seed,
+        "rtol": cfg.resolver.rtol,
+        "profile": args.profile,
+        "backends": results,
+    }
+    write_json_atomic(out / "equiv.json", data)
+    verdict = "all agree" if ok else "DISAGREEMENT"
+    print(f"{len(results)} resolvers, profile {args.profile}, tolerance {tol:.0e}: {verdict}")
+    return 0 if ok else 1
+
+
+def cmd_run(args) -> int:
+    from solvers.equivalence import stderr_progress
+    from stc.app.experiment import metrics_table, run_experiment
+    from stc.config import load_config
+
+    cfg = load_config(args.config, args.set)
+    with _out(args.out) as out:
+        metrics = run_experiment(
+            cfg, out, progress_factory=lambda label: stderr_progress(label), force=args.force
+        )
+    labels = [cfg.resolver.label, *cfg.compare.closed_loop]
+    print(metrics_table(metrics, labels))
+    print(f"wrote {out / 'metrics.json'}, logs, plots and manifest.json")
+    if metrics.get("aborted"):
+        print(f"run aborted: {metrics['aborted']}", file=sys.stderr)
+        return 1
+    return 0
+
+
+def cmd_bench(args) -> int:
+    from stc.app.bench.run import run_bench
+
+    with _out(args.out) as out:
+        data = run_bench(out, quick=args.quick)
+    nan = float("nan")
+    head = f"{'case':10s} {'resolver':28s} {'n':>3s} {'lv':>3s} {'median_us':>10s} {'p99_us':>9s}"
+    print(head + f" {'best_rep':>9s}")  # best_rep: the quietest repeat's median
+    for c in data["cases"]:
+        print(
+            f"{c['name']:10s} {c['resolver']:28s} {c['n']:3d} {c['levels']:3d} "
+            f"{c['median_us']:10.1f} {c['p99_us']:9.1f} {c.get('best_repeat_us', nan):9.1f}"
+        )
+    for p in data["peers"]:
+        print(
+            f"{'peer':10s} {p['name']:36s} {p['median_us']:10.1f} {p['p99_us']:9.1f} "
+            f"{p.get('best_repeat_us', nan):9.1f}"
+        )
+    from stc.app.bench.targets import table
+
+    print(table(data["targets"]))
+    print(f"wrote {out / 'bench.json'} and {out / data['plot']} in {data['wall_s']:.0f} s")
+    return 0
+
+
+def cmd_design(args) -> int:
+    from stc.design import check_000, check_002, design_000
+
+    d = design_000(args.Ts, args.filter_hz, args.robot_hz)
+    print(f"# 000 section 6.2 from Ts = {args.Ts:g} s: f_SM = {d.bandwidths['f_SM']:.4g} Hz")
+    for w in d.warnings:
+        print(f"# WARNING: {w}")
+    print(d.toml())
+    paper = {"Kc": [0.15] * 3, "K_Tp": 3.0, "K_Tv": 5.0, "K3p": 1.0, "K3v": 3.0}
+    notes = check_000(paper, 0.02)
+    print(
+        "# 000's own values (Ts = 0.02): "
+        + ("; ".join(notes) if notes else "within 25 % of the rules")
+    )
+    d2 = check_002(args.Ts, 2.5, 1.6, 1.5, 1.8, 10.0, 70.0, 2.0, 4.2)
+    print(
+        f"# 002 section 4.2 at Ts = {args.Ts:g} s (its section 5.2 values): f_SMC = "
+        f"{d2.bandwidths['f_SMC']:.4g} Hz"
+    )
+    for k, v in d2.bandwidths.items():
+        if k != "f_SMC":
+            print(f"#   {k:18s} {v:7.3g} rad/s")
+    for w in d2.warnings:
+        print(f"# WARNING: {w}")
+    if args.out is not None:
+        with _out(args.out) as out:
+            write_json_atomic(
+                out / "design.json",
+                {
+                    "000": {"values": d.values, "bandwidths": d.bandwidths, "warnings": d.warnings},
+                    "000_paper_check": notes,
+                    "002": {"bandwidths": d2.bandwidths, "warnings": d2.warnings},
+                },
+            )
+    return 0
+
+
+def cmd_sweep(args) -> int:
+    from stc.app.sweep import run_sweep
+
+    with _out(args.out) as out:
+        s = run_sweep(
+            Path(args.sweep), out, scheduler=args.scheduler, workers=args.workers, force=args.force
+        )
+    print(
+        f"{s['points']} points: {s['executed']} run now, {s['reused']} reused, "
+        f"{s['failed']} failed; wrote {out / s['table']} and {len(s['plots'])} plots"
+    )
+    for f in s["failures"]:
+        print(f"stc: point {f['id']} {f['params']}: {f['status']}: {f['error']}", file=sys.stderr)
+    if s["failed"] and not args.allow_partial:  # a partial sweep is not a result by default
+        print(
+            f"stc: error: {s['failed']} of {s['points']} points failed (see {out / s['table']}); "
+            "--allow-partial accepts a partial sweep",
+            file=sys.stderr,
+        )
+        return 1
+    return 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    p = argparse.ArgumentParser(prog="stc", description="sliding-mode task control")
+    sub = p.add_subparsers(dest="command", required=True)
+
+    b = sub.add_parser("backends", help="list the QP backends available on this machine")
+    b.add_argument("--out", default="out", help="folder for backends.json")
+    b.set_defaults(func=cmd_backends)
+
+    e = sub.add_parser("equiv", help="cross-validate every cascade backend against pinv")
+    e.add_argument("--draws", type=int, default=None, help="random hierarchies (default 200)")
+    e.add_argument("--seed", type=int, default=None, help="random seed (default 0)")
+    e.add_argument("--tolerance", type=float, default=None, help="max relative disagreement")
+    e.add_argument("--backend", action="append", help="only this backend (repeatable)")
+    e.add_argument(
+        "--form", choices=("reduced", "frozen", "both"), default="reduced", help="cascade form"
+    )
+    e.add_argument(
+        "--profile",
+        choices=("default", "scaled"),
+        default="default",
+        help="the draws: default (five kinds of trouble), scaled (the same, each level x 10^k, "
+        "k in [-12, 12])",
+    )
+    e.add_argument("--config", default=None, help="a TOML config ([resolver] rtol, [equiv])")
+    e.add_argument("--set", action="append", default=[], help="override a config key=value")
+    e.add_argument("--out", default="out", help="folder for equiv.json")
+    e.set_defaults(func=cmd_equiv)
+
+    r = sub.add_parser("run", help="run a MuJoCo scenario in closed loop (both formulations)")
+    r.add_argument("config", help="a TOML config, e.g. examples/configs/polishing_sawyer.toml")
+    r.add_argument("--set", action="append", default=[], help="override a config key=value")
+    r.add_argument("--out", default="out", help="folder for metrics.json, logs and plots")
+    r.add_argument("--force", action="store_true", help="rerun everything, reuse nothing")
+    r.set_defaults(func=cmd_run)
+
+    bn = sub.add_parser("bench", help="solver latency, control ticks, scaling and peers")
+    bn.add_argument("--quick", action="store_true", help="fewer backends and calls (< 2 min)")
+    bn.add_argument("--out", default="out", help="folder for bench.json and bench.png")
+    bn.set_defaults(func=cmd_bench)
+
+    d = sub.add_parser("design", help="gains from 000 section 6 / 002 section 4.2 guidelines")
+    d.add_argument("--Ts", type=float, required=True, help="control period, s")
+    d.add_argument("--filter-hz", type=float, default=73.0, help="sensor filter bandwidth")
+    d.add_argument("--robot-hz", type=float, default=30.0, help="robot controller bandwidth")
+    d.add_argument("--out", default=None, help="also write design.json here")
+    d.set_defaults(func=cmd_design)
+
+    sw = sub.add_parser("sweep", help="closed-loop runs over a grid or random design, on Dask")
+    sw.add_argument("sweep", help="a sweep file, e.g. examples/sweeps/asg_000.toml")
+    sw.add_argument(
+        "--scheduler", default=None, help="a Dask scheduler address (default: a LocalCluster)"
+    )
+    sw.add_argument("--workers", type=int, default=2, help="LocalCluster worker processes")
+    sw.add_argument("--out", default="out", help="folder for points/, sweep.csv and plots")
+    sw.add_argument("--force", action="store_true", help="rerun every point, reuse nothing")
+    sw.add_argument(
+        "--allow-partial", action="store_true", help="exit 0 even if some points failed"
+    )
+    sw.set_defaults(func=cmd_sweep)
+    return p
+
+
+#: signals that stop a command like Ctrl-C does: files closed, manifest written, exit non-zero
+STOP_SIGNALS = (signal.SIGTERM, signal.SIGHUP)
+
+
+def _raise_interrupted(signum, frame) -> None:
+    for sig in STOP_SIGNALS:  # a second signal must not cut the cleanup (SIGKILL still works)
+        signal.signal(sig, signal.SIG_IGN)
+    raise Interrupted(signal.Signals(signum).name, signum)
+
+
+def main(argv=None) -> int:
+    args = build_parser().parse_args(argv)
+    handlers = {}
+    if threading.current_thread() is threading.main_thread():
+        handlers = {sig: signal.signal(sig, _raise_interrupted) for sig in STOP_SIGNALS}
+    try:
+        return args.func(args)
+    except Interrupted as exc:
+        print(f"stc: {exc}", file=sys.stderr)
+        return 128 + exc.signum  # the shell's convention for a command ended by a signal
+    except KeyboardInterrupt:
+        print("stc: interrupted by SIGINT", file=sys.stderr)
+        return 128 + signal.SIGINT
+    except StcError as exc:
+        print(f"stc: error: {exc}", file=sys.stderr)
+        return 2
+    finally:
+        for sig, old in handlers.items():
+            signal.signal(sig, old)
+
+
+if __name__ == "__main__":
+    sys.exit(main())
