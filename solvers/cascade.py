@@ -4,7 +4,7 @@ Level ``i`` minimises its residual while the levels above keep their optimal res
 literally (``min ||A_i x - b_i||^2`` under ``A_j x = A_j x_j*``) the Hessian is singular and the
 frozen rows are linearly dependent; solvers then fail or drift (design.md, "Measured pitfalls").
 So the level's optimum is written through the rank decision that the pseudoinverse takes
-(:func:`solvers.linalg.truncated_svd` of the level's rows in the free space ``Z`` of the levels
+(:func:`stc.rank.truncated_svd` of the level's rows in the free space ``Z`` of the levels
 above, ``A_i Z = U S V^T``): its optimal set is ``U_r^T (A_i x - b_i) = 0`` within that space, and
 the level's QP is the minimum-norm point of it,
 
@@ -38,13 +38,13 @@ import time
 import numpy as np
 
 from solvers.cascade_projector import ProjectorCascade
-from solvers.linalg import truncated_svd
 from solvers.pinv_kernel import level_scale, unit_scale
 from solvers.qp import make_backend
 from solvers.qp.base import QPProblem, check
 from stc.errors import ConfigError
 from stc.hierarchy import Hierarchy, Solution, Status
 from stc.hierarchy_check import check_hierarchy, verify
+from stc.rank import check_rtol, truncated_svd
 from stc.validate import bool_option, real_option
 
 FORMS = ("reduced", "frozen")
@@ -69,7 +69,7 @@ class CascadeResolver:
         qp_native: bool = False,
         accuracy: float | None = None,
     ):
-        rtol = real_option("resolver.rtol", rtol, 0.0, 1.0, hi_open=True)
+        rtol = check_rtol(rtol)
         if form not in FORMS:
             raise ConfigError("resolver.form", f"must be one of {FORMS}, got {form!r}")
         qp_native = bool_option("resolver.qp_native", qp_native)  # "no" is truthy, not False

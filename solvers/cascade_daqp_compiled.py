@@ -24,7 +24,6 @@ from numba import njit
 
 from solvers import cascade_kernel, pinv_kernel
 from solvers.cascade_kernel import _level, _measure_and_lift
-from solvers.linalg import NOISE_FLOOR
 from solvers.numba_deps import track
 from solvers.qp import daqp_, kkt
 from solvers.qp import daqp_capi as capi
@@ -32,6 +31,7 @@ from solvers.qp.daqp_ import _GIVEN, _RAW, _STATUS
 from stc.errors import ConfigError, SolverNotFound, StcError
 from stc.hierarchy import Hierarchy, Solution, Status
 from stc.hierarchy_check import require_hierarchy, verify
+from stc.rank import NOISE_FLOOR, check_rtol
 from stc.validate import bool_option, int_option, real_option
 
 #: exit flags that come with an answer to be judged (daqp_._result keeps ``x`` for these)
@@ -206,7 +206,7 @@ class CompiledDaqpCascade:
         if form != "reduced" or qp_native:
             raise ConfigError("resolver.form", f"{self.name} solves the reduced equality cascade "
                               f"only, got form={form!r}, qp_native={qp_native!r}")  # fmt: skip
-        rtol = real_option("resolver.rtol", rtol, 0.0, 1.0, hi_open=True)
+        rtol = check_rtol(rtol)
         if accuracy is not None:  # 0 would accept no answer; NaN every answer
             accuracy = real_option("resolver.accuracy", accuracy, 0.0, 1.0, lo_open=True)
         if iter_limit is not None:

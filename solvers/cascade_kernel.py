@@ -4,7 +4,7 @@ For level ``i`` with rows ``A_i, b_i`` and the projector ``N_{i-1}`` onto the sp
 above leave free (000 eq. (7)), :func:`_level` forms ``M = A_i N_{i-1}`` and rotates its rows by
 the one-sided Jacobi of :mod:`solvers.pinv_kernel` (``R M = W``, rows of ``W`` orthogonal;
 ``s`` = row norms, ``V^T`` = normalised rows, ``U = R^T``). It keeps the directions with
-``s > max(rtol s_max, NOISE_FLOOR ||A_i||)``, the rule of :func:`solvers.linalg.threshold`, on
+``s > max(rtol s_max, NOISE_FLOOR ||A_i||)``, the rule of :func:`stc.rank.threshold`, on
 the very matrices the compiled pinv recursion builds (it calls pinv's own
 :func:`solvers.pinv_kernel._decompose`), so that both resolvers take the same rank decisions (one
 exception: when a single free direction is left, pinv takes its one singular value

@@ -33,9 +33,9 @@ import time
 import numpy as np
 
 from solvers.cascade_kernel import finish, step
-from solvers.linalg import NOISE_FLOOR
 from solvers.qp.base import Accuracy, QPProblem, QPResult, check, judge
 from stc.hierarchy import Hierarchy, Solution, Status
+from stc.rank import NOISE_FLOOR
 
 _F64 = np.dtype(np.float64)
 _NONE = np.zeros(0)  # "no pending answer" / "no multipliers" for the compiled calls

@@ -15,7 +15,6 @@ import time
 
 import numpy as np
 
-from solvers.linalg import NOISE_FLOOR, truncated_svd
 from solvers.pinv_kernel import (
     NOT_CONVERGED,
     OK,
@@ -27,6 +26,7 @@ from solvers.pinv_kernel import (
 from stc.errors import ConfigError, StcError
 from stc.hierarchy import Hierarchy, Solution, Status
 from stc.hierarchy_check import check_hierarchy, require_hierarchy, verify
+from stc.rank import NOISE_FLOOR, check_rtol, truncated_svd
 from stc.validate import real_option
 
 
@@ -47,7 +47,7 @@ class PinvResolver:
         if kernel not in self.KERNELS:
             raise ConfigError("resolver.kernel", f"must be one of {self.KERNELS}, got {kernel!r}")
         self.kernel = kernel
-        self.rtol = real_option("resolver.rtol", rtol, 0.0, 1.0, hi_open=True)
+        self.rtol = check_rtol(rtol)
         self.damping = real_option("resolver.damping", damping, 0.0)
         self._key: tuple | None = None
 

@@ -4,7 +4,7 @@ For the small levels of these controllers (3 to 10 rows, 7 to 60 columns) LAPACK
 most of its time in call overhead and workspace queries; a one-sided (Hestenes) Jacobi on the
 rows of ``A_i N_{i-1}`` is exact to rounding (it orthogonalises the rows by plane rotations:
 ``R M = W``, singular values = row norms of ``W``, ``V^T`` = normalised rows, ``U = R^T``) and
-needs no workspace. The rank decision is the one of :mod:`solvers.linalg` (relative ``rtol`` and
+needs no workspace. The rank decision is the one of :mod:`stc.rank` (relative ``rtol`` and
 the noise floor), so the numpy path and this kernel drop the same directions.
 """
 
@@ -193,7 +193,7 @@ def _decompose(A, b, cs, x, N, identity, M, W, R, e, s, d, rtol, noise_floor):  
     converged)``, the threshold ``-1`` when every singular value is 0.
 
     Kept: ``s > max(rtol s_max, noise_floor ||A_i||)`` (000 section 7 + the noise floor of
-    solvers.linalg). The cascade's level kernel calls this too, so that both resolvers take
+    stc.rank). The cascade's level kernel calls this too, so that both resolvers take
     their rank decisions in the same loops. ``identity``: ``N = I`` exactly (no product). ``d``
     is the rotations' scratch (it may be ``s``). ``cs``: the level's :func:`level_scale`; ``M``,
     ``e``, ``W``, ``s`` and the threshold are those of the rows ``cs A_i, cs b_i``.

@@ -19,6 +19,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from stc.errors import ConfigError, ConfigTypeError
+from stc.rank import check_rtol
 from stc.validate import bool_option, int_option, plain
 
 #: seeds feed ``np.random.default_rng``, which takes integers >= 0 only; the top is TOML's int64
@@ -54,7 +55,7 @@ class ResolverConfig:
             raise ConfigError(
                 "resolver.backend", f"method 'pinv' takes no backend, got {self.backend!r}"
             )
-        _check_range("resolver.rtol", self.rtol, 0.0, 1.0, hi_open=True)
+        check_rtol(self.rtol)  # the rule of every resolver constructor (stc.rank)
         _check_range("resolver.damping", self.damping, 0.0, math.inf)
         _check_range("resolver.accuracy", self.accuracy, 0.0, 1.0)
         if self.form not in ("reduced", "frozen"):

@@ -133,8 +133,8 @@ def test_rank_decisions_equal_truncated_svd_and_pinv_on_the_draws():
 def test_level_kernel_is_the_truncated_svd_of_the_projected_rows():
     from solvers.cascade_kernel import step
     from solvers.cascade_projector import _Buffers
-    from solvers.linalg import NOISE_FLOOR, truncated_svd
     from solvers.pinv_kernel import unit_scale
+    from stc.rank import NOISE_FLOOR, truncated_svd
 
     rtol = 1e-2
     for h in _draws(60, seed=11):

@@ -8,7 +8,8 @@ import numpy as np
 import pytest
 
 from sim.codegen_bench import bench_compiled_tick
-from solvers import linalg, make_resolver
+from solvers import make_resolver
+from stc import rank
 from stc.codegen import solve_000
 from stc.codegen.compiled_tick import CompiledTick000
 from stc.codegen.layout import state_from_controller, state_to_controller
@@ -183,7 +184,18 @@ def test_the_state_round_trips_through_the_controller(compiled):
 
 
 def test_the_certificate_uses_the_resolvers_noise_floor():
-    assert solve_000.NOISE_FLOOR == linalg.NOISE_FLOOR  # stc cannot import it from solvers
+    import solvers.cascade_daqp_compiled
+    import solvers.cascade_projector
+    import solvers.pinv
+
+    # one definition (stc.rank), imported: the same object everywhere, not an equal copy
+    for module in (
+        solve_000,
+        solvers.pinv,
+        solvers.cascade_projector,
+        solvers.cascade_daqp_compiled,
+    ):
+        assert module.NOISE_FLOOR is rank.NOISE_FLOOR, module.__name__
 
 
 def test_step_before_reset_is_an_error(cache):

@@ -31,7 +31,7 @@ def test_defaults_and_a_cascade_config(tmp_path):
         ("[resolver]\nrtoll = 1e-3\n", "resolver.rtoll", "unknown key"),
         ("[resolvr]\n", "resolvr", "unknown key"),
         ('[resolver]\nrtol = "small"\n', "resolver.rtol", "must be a number"),
-        ("[resolver]\nrtol = 2.0\n", "resolver.rtol", r"must be in \[0.0, 1.0\)"),
+        ("[resolver]\nrtol = 2.0\n", "resolver.rtol", r"must be in \[0, 1\)"),
         ("[resolver]\nrtol = -1e-3\n", "resolver.rtol", "must be in"),
         ("[resolver]\nqp_native = 1\n", "resolver.qp_native", "true or false"),
         ('[resolver]\nmethod = "lsq"\n', "resolver.method", "'pinv' or 'cascade'"),

@@ -26,7 +26,8 @@ from __future__ import annotations
 
 import casadi as ca
 
-NOISE_FLOOR = 1e-9  # the value of solvers.linalg.NOISE_FLOOR (stc may not import solvers)
+from stc.rank import NOISE_FLOOR  # the rank decision of the pinv (000 section 7)
+
 #: the rank tests must pass by this relative margin: covers the rounding of the bounds (~1e-13)
 MARGIN = 1e-3
 #: J must be at least this well conditioned, lambda_min(J J^T) > S_FLOOR tr(J J^T): it proves the
@@ -141,7 +142,7 @@ def certificate(A1, J, S, Linv, Y, rtol: float) -> ca.SX:
     lmin2, ratio2 = ratio_bound(inverse3(G2inv), G2inv)
     tests = [
         ratio1 > tau2,  # 000 section 7: s_min > rtol s_max on Level 1
-        lmin1 > floor2 * _fro2(A1),  # solvers.linalg.threshold: the noise floor
+        lmin1 > floor2 * _fro2(A1),  # stc.rank.threshold: the noise floor
         ratio2 > tau2,  # the same on Level 2
         lmin2 > floor2 * _fro2(J),
         1 / _fro2(Linv) > S_FLOOR * ca.trace(S),  # lambda_min(S) >= 1 / tr(S^-1)

@@ -1,8 +1,18 @@
-"""The rank decision shared by both resolvers.
+"""The rank decision of 000 section 7: one definition for every formulation.
 
-Both formulations must drop exactly the same directions, otherwise they solve different problems
-(design.md, "The two formulations"). Every truncated SVD in ``solvers/`` goes through
-:func:`truncated_svd`.
+Both formulations (the recursive pseudoinverse and the cascaded QPs) must drop exactly the same
+directions, otherwise they solve different problems (design.md, "The two formulations"). The rule
+is part of the formulation, not of a solver, so it lives here in ``stc`` and is imported by
+``solvers/`` (the pinv, the cascades, their numba kernels through an argument) and by
+``stc/codegen/`` (the certificate of the compiled 000 tick):
+
+- a singular value ``s`` of a level's rows in the space left free by the levels above is kept
+  when ``s > max(rtol * s_max, NOISE_FLOOR * ||A_i||)`` (:func:`threshold`);
+- ``rtol`` is in ``[0, 1)`` (:func:`check_rtol`, 000 section 7 takes 1e-2).
+
+Every truncated SVD in numpy goes through :func:`truncated_svd`; the compiled kernels
+(:mod:`solvers.pinv_kernel`, :mod:`solvers.cascade_kernel`) take ``rtol`` and
+:data:`NOISE_FLOOR` as arguments and apply the same rule to their Jacobi SVD.
 """
 
 from __future__ import annotations
@@ -11,10 +21,23 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stc.validate import real_option
+
 #: below this fraction of the level's own (unprojected) norm a singular value is numerical noise:
 #: a level whose rows lie entirely in the row space of higher levels projects to ~1e-16 ||A||, and
 #: the relative rule alone would invert that noise.
 NOISE_FLOOR = 1e-9
+
+
+def check_rtol(value, key: str = "resolver.rtol") -> float:
+    """``float(value)`` for a truncation tolerance in ``[0, 1)``.
+
+    Raises:
+        ConfigTypeError: ``value`` is not a real number (bools and strings are refused:
+            ``True`` is 1.0 to numpy, ``"0.1"`` is not a number).
+        ConfigError: ``value`` is outside ``[0, 1)`` or not finite; the message names ``key``.
+    """
+    return real_option(key, value, 0.0, 1.0, hi_open=True)
 
 
 @dataclass
@@ -33,7 +56,8 @@ class TruncatedSVD:
 
 
 def threshold(s_all: np.ndarray, rtol: float, scale: float) -> float:
-    """000 section 7: singular values below ``rtol * s_max`` are set to zero (rtol = 1e-2)."""
+    """000 section 7: singular values below ``rtol * s_max`` are set to zero (rtol = 1e-2), and
+    none above the noise floor ``NOISE_FLOOR * scale`` is kept."""
     s_max = s_all[0] if s_all.size else 0.0
     return max(rtol * s_max, NOISE_FLOOR * scale)
 

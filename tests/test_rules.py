@@ -1,0 +1,98 @@
+"""One definition of each rule (issue #15): the rank decision, the rtol check.
+
+Each test fails if a rule grows a second home again: a copied constant, a constructor with its
+own rtol check, a message in another style.
+"""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from stc import rank
+from stc.config import ResolverConfig
+from stc.errors import ConfigError, ConfigTypeError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def _sources(*folders: str):
+    for folder in folders:
+        yield from sorted((ROOT / folder).rglob("*.py"))
+
+
+def test_noise_floor_is_defined_once():
+    """``NOISE_FLOOR = ...`` appears in stc/rank.py only (solvers and codegen import it)."""
+    homes = []
+    for path in _sources("stc", "solvers"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            targets = node.targets if isinstance(node, ast.Assign) else []
+            if isinstance(node, ast.AnnAssign):
+                targets = [node.target]
+            if any(isinstance(t, ast.Name) and t.id == "NOISE_FLOOR" for t in targets):
+                homes.append(path.relative_to(ROOT).as_posix())
+    assert homes == ["stc/rank.py"]
+
+
+def test_every_user_of_the_floor_holds_the_same_object():
+    import solvers.cascade_daqp_compiled
+    import solvers.cascade_projector
+    import solvers.pinv
+    from stc.codegen import solve_000
+
+    for module in (solvers.pinv, solvers.cascade_projector, solvers.cascade_daqp_compiled):
+        assert module.NOISE_FLOOR is rank.NOISE_FLOOR, module.__name__
+    assert solve_000.NOISE_FLOOR is rank.NOISE_FLOOR
+
+
+def test_threshold_is_the_rule_of_000_section_7():
+    s = np.array([2.0, 1e-3])
+    assert rank.threshold(s, 1e-2, 1.0) == 2e-2  # rtol * s_max
+    assert rank.threshold(s, 0.0, 5.0) == rank.NOISE_FLOOR * 5.0  # the floor
+    assert rank.truncated_svd(np.diag([2.0, 1e-3]), 1e-2, 2.0).rank == 1
+
+
+def _constructors():
+    """Every resolver constructor that takes ``rtol``, and the config."""
+    from solvers.cascade import CascadeResolver
+    from solvers.pinv import PinvResolver
+    from solvers.qp import available
+    from solvers.registry import compiled_cascades, make_resolver
+
+    yield "pinv", lambda r: PinvResolver(rtol=r)
+    for b in available()[:1]:
+        yield f"cascade:{b}", lambda r, b=b: CascadeResolver(b, rtol=r)
+    for b in compiled_cascades():
+        yield f"cascade:{b}", lambda r, b=b: make_resolver("cascade", backend=b, rtol=r)
+    yield "config", lambda r: ResolverConfig(rtol=r).validate()
+
+
+BAD = [
+    (True, ConfigTypeError, "must be a number, got bool True"),  # True is 1.0 to numpy
+    ("0.1", ConfigTypeError, "must be a number, got str '0.1'"),
+    (1.0, ConfigError, r"must be in \[0, 1\), got 1.0"),
+    (-1e-3, ConfigError, r"must be in \[0, 1\), got -0.001"),
+    (float("nan"), ConfigError, r"must be in \[0, 1\), got nan"),
+]
+
+
+@pytest.mark.parametrize("value, error, message", BAD)
+def test_rtol_is_checked_once_with_one_message(value, error, message):
+    """Each constructor and the config refuse a bad rtol with check_rtol's error and words."""
+    with pytest.raises(error, match=message) as expected:
+        rank.check_rtol(value)
+    for label, build in _constructors():
+        with pytest.raises(error) as info:
+            build(value)
+        assert info.value.key == "resolver.rtol", label
+        assert str(info.value) == str(expected.value), label
+
+
+def test_rtol_check_accepts_the_range():
+    assert rank.check_rtol(0) == 0.0 and isinstance(rank.check_rtol(0), float)
+    assert rank.check_rtol(np.float64(1e-2)) == 1e-2
+    with pytest.raises(ConfigError, match="'equiv.rtol'"):
+        rank.check_rtol(2.0, key="equiv.rtol")
