@@ -40,7 +40,7 @@ import numpy as np
 from solvers.cascade_projector import ProjectorCascade
 from solvers.pinv_kernel import level_scale, unit_scale
 from solvers.qp import make_backend
-from solvers.qp.base import QPProblem, check
+from solvers.qp.base import QPProblem, QPStatus, check
 from stc.errors import ConfigError
 from stc.hierarchy import Hierarchy, Solution, Status
 from stc.hierarchy_check import check_hierarchy, verify
@@ -199,8 +199,8 @@ class CascadeResolver:
         """Keep the higher levels' answer when a lower level fails; NaN when nothing is kept."""
         verify(hierarchy)  # an Inf written into a task after construction: named, not reported
         if level == 0:
-            status = Status.INFEASIBLE if result.status == "infeasible" else Status.FAILED
-            if result.x is not None and result.status not in ("infeasible", "failed"):
+            status = Status.INFEASIBLE if result.status == QPStatus.INFEASIBLE else Status.FAILED
+            if result.x is not None and result.status not in (QPStatus.INFEASIBLE, QPStatus.FAILED):
                 status = Status.INACCURATE
             x = np.full(hierarchy.n, np.nan)  # never a silent zero command
         else:

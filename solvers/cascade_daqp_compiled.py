@@ -27,6 +27,7 @@ from solvers.cascade_kernel import _level, _measure_and_lift
 from solvers.numba_deps import track
 from solvers.qp import daqp_, kkt
 from solvers.qp import daqp_capi as capi
+from solvers.qp.base import QPStatus
 from solvers.qp.daqp_ import _GIVEN, _RAW, _STATUS
 from stc.errors import ConfigError, SolverNotFound, StcError
 from stc.hierarchy import Hierarchy, Solution, Status
@@ -272,7 +273,7 @@ class CompiledDaqpCascade:
                 self._general = CascadeResolver("daqp", rtol=self.rtol, accuracy=self.accuracy)
             return self._general._solve_general(hierarchy)
         level, flag = int(out[LEVEL]), int(out[FLAG])
-        status = _STATUS.get(flag, ("failed", ""))[0]
+        status = _STATUS.get(flag, (QPStatus.FAILED, ""))[0]
         raw = _RAW.get(flag, f"{flag}: unknown exit flag")
         reason = {
             NO_ANSWER: f"no solution (status {raw})",
@@ -282,9 +283,9 @@ class CompiledDaqpCascade:
         }[code]
         if level == 0:
             x = np.full(hierarchy.n, np.nan)  # never a silent zero command
-            given = code != NO_ANSWER and status not in ("infeasible", "failed")
+            given = code != NO_ANSWER and status not in (QPStatus.INFEASIBLE, QPStatus.FAILED)
             state = Status.INACCURATE if given else (
-                Status.INFEASIBLE if status == "infeasible" else Status.FAILED)  # fmt: skip
+                Status.INFEASIBLE if status == QPStatus.INFEASIBLE else Status.FAILED)  # fmt: skip
         else:
             x, state = buf.xs[int(out[CUR])].copy(), Status.DEGRADED
         return Solution(

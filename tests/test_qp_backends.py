@@ -13,7 +13,7 @@ import pytest
 from qp_problems import FEASIBLE, infeasible, reference_problems
 
 from solvers.qp import EXPERIMENTAL, available, backend_names, make_backend, missing
-from solvers.qp.base import QPProblem, check
+from solvers.qp.base import QPProblem, QPStatus, check
 from stc.errors import SolverNotFound
 
 NAMES = available(experimental=True)  # the reference QPs hold for experimental ones too
@@ -99,6 +99,17 @@ def test_bad_data_is_reported_not_raised(name):
     )
     result, _ = backend.solve(nan_problem)
     assert not check(nan_problem, result, backend.accuracy)[0]
+
+
+@pytest.mark.parametrize("name", NAMES)
+def test_status_is_a_qpstatus(name):
+    """Every backend reports a QPStatus member (not a bare string), answered or not."""
+    backend = make_backend(name)
+    state = None
+    for ref in [FEASIBLE["pd_eq_ineq"](0), infeasible(0)]:
+        result, state = backend.solve(ref.problem, state)
+        assert type(result.status) is QPStatus, (ref.name, result.status)
+    assert result.status != QPStatus.SOLVED  # the infeasible one
 
 
 def test_unknown_backend_names_the_available_ones():

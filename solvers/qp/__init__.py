@@ -19,7 +19,7 @@ from typing import NamedTuple
 
 from stc.errors import SolverNotFound
 
-from .base import QPBackend, QPProblem, QPResult, accuracy_of, check
+from .base import QPBackend, QPProblem, QPResult, QPStatus, accuracy_of, check
 
 
 class Entry(NamedTuple):
@@ -126,6 +126,7 @@ __all__ = [
     "QPBackend",
     "QPProblem",
     "QPResult",
+    "QPStatus",
     "accuracy_of",
     "available",
     "backend_names",

@@ -15,6 +15,7 @@ achieved primal (and, with duals, dual) accuracy against the backend's declared 
 
 from __future__ import annotations
 
+import enum
 import math
 from dataclasses import dataclass, field
 from typing import Any, Protocol
@@ -44,14 +45,30 @@ class QPProblem:
         return (self.P.shape[0], self.A.shape[0], self.G.shape[0])
 
 
+class QPStatus(enum.StrEnum):
+    """A backend's status, normalised from the solver's own (``QPResult.raw_status`` keeps that).
+
+    A ``StrEnum``, as :class:`stc.hierarchy.Status`: ``QPStatus.SOLVED == "solved"``.
+    """
+
+    SOLVED = "solved"
+    INFEASIBLE = "infeasible"  # a certificate of primal (or dual) infeasibility
+    MAX_ITER = "max_iter"  # iteration or time limit; the iterate may still be judged
+    INACCURATE = "inaccurate"  # the solver's own accuracy not reached; judged like the others
+    FAILED = "failed"  # raised, refused the data, or stopped without an answer
+
+
+#: statuses that come with an iterate worth judging (``check`` decides, not the label)
+GIVEN = frozenset({QPStatus.SOLVED, QPStatus.INACCURATE, QPStatus.MAX_ITER})
+
+
 @dataclass
 class QPResult:
     """A backend's answer.
 
     Attributes:
         x: primal solution, or ``None`` when the backend returned none.
-        status: one of ``"solved"``, ``"infeasible"``, ``"max_iter"``, ``"inaccurate"``,
-            ``"failed"`` (normalised from the backend's own status).
+        status: a :class:`QPStatus` (normalised from the backend's own status).
         raw_status: the backend's own status, verbatim, for reports.
         y: equality multipliers (``P x + q + A^T y + G^T z = 0``), or ``None``.
         z: inequality multipliers (``z >= 0``), or ``None``.
@@ -60,7 +77,7 @@ class QPResult:
     """
 
     x: np.ndarray | None
-    status: str
+    status: QPStatus
     raw_status: str = ""
     y: np.ndarray | None = None
     z: np.ndarray | None = None
@@ -161,7 +178,7 @@ def check(problem: QPProblem, result: QPResult, tol: float) -> tuple[bool, str, 
     if fast is not None:
         return judge(result, fast[0], Accuracy(eq=fast[1], ineq=0.0, dual=fast[2]), tol)
     finite = bool(np.all(np.isfinite(x)))
-    measured = finite and result.status != "infeasible"
+    measured = finite and result.status != QPStatus.INFEASIBLE
     return judge(result, finite, _accuracy_numpy(problem, x, result) if measured else None, tol)
 
 
@@ -173,7 +190,7 @@ def judge(
     its equality QPs' answers in its own compiled call with :func:`kkt.kkt_equality`."""
     if not finite:
         return False, f"non-finite solution (status {result.raw_status or result.status})", None
-    if result.status == "infeasible":
+    if result.status == QPStatus.INFEASIBLE:
         return False, f"reported infeasible ({result.raw_status})", None
     # "not <=" rather than ">": a NaN residual (NaN in the data or in the duals) must fail too.
     if not acc.primal <= tol:

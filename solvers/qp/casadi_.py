@@ -26,7 +26,7 @@ import casadi
 import numpy as np
 
 from solvers.qp._stdout import c_stdout_silenced
-from solvers.qp.base import QPProblem, QPResult
+from solvers.qp.base import GIVEN, QPProblem, QPResult, QPStatus
 from solvers.qp.osqp_settings import TIGHT_SETTINGS as OSQP_SETTINGS
 
 #: explicit, tight options per plugin
@@ -70,18 +70,18 @@ _FD1_WITHOUT_EQUALITIES = {"osqp"}
 _FD1_ALWAYS = {"highs"}  # HiGHS' QP solver prints "dimension mismatch" to fd 1 on some problems
 
 
-def _normalise(stats: dict) -> str:
+def _normalise(stats: dict) -> QPStatus:
     unified = str(stats.get("unified_return_status", ""))
     raw = str(stats.get("return_status", "")).lower()
     if stats.get("success") and "inaccurate" not in raw:
-        return "solved"
+        return QPStatus.SOLVED
     if "infeas" in raw or unified == "SOLVER_RET_INFEASIBLE":
-        return "infeasible"
+        return QPStatus.INFEASIBLE
     if unified == "SOLVER_RET_LIMITED" or "max_iter" in raw or "iteration" in raw:
-        return "max_iter"
+        return QPStatus.MAX_ITER
     if "inaccurate" in raw:
-        return "inaccurate"
-    return "failed"
+        return QPStatus.INACCURATE
+    return QPStatus.FAILED
 
 
 class Backend:
@@ -128,19 +128,19 @@ class Backend:
                 out = solver(**args, **warm)
                 stats = solver.stats()
                 status = _normalise(stats)
-                if warm and status not in ("solved", "inaccurate", "max_iter"):
+                if warm and status not in GIVEN:
                     # qpOASES can fail to initialise from the previous tick's active set when
                     # the rows changed ("Initialisation failed"): the cold start is the answer
                     out = solver(**args)
                     stats = solver.stats()
                     status = _normalise(stats)
             raw = str(stats.get("return_status", stats.get("unified_return_status", "")))
-            if status not in ("solved", "inaccurate", "max_iter"):
+            if status not in GIVEN:
                 return QPResult(x=None, status=status, raw_status=raw), (key, solver, {})
             x = np.array(out["x"], dtype=float).reshape(n)
             lam_a = np.array(out["lam_a"], dtype=float).reshape(m_eq + m_in)
         except Exception as exc:  # CasADi raises RuntimeError for anything that goes wrong
-            return QPResult(x=None, status="failed", raw_status=str(exc)), None
+            return QPResult(x=None, status=QPStatus.FAILED, raw_status=str(exc)), None
         result = QPResult(
             x=x,
             status=status,

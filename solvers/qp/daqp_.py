@@ -25,24 +25,27 @@ from typing import Any
 import daqp
 import numpy as np
 
-from solvers.qp.base import QPProblem, QPResult
+from solvers.qp.base import GIVEN, QPProblem, QPResult, QPStatus
 
 _EQUALITY = 5  # daqp's sense flag for "immutable active": an equality row
 _STATUS = {
-    1: ("solved", "optimal"),
-    2: ("inaccurate", "soft optimal"),  # only with soft constraints, which are never posed
-    -1: ("infeasible", "infeasible"),
-    -2: ("failed", "cycling"),
-    -3: ("infeasible", "unbounded"),
-    -4: ("max_iter", "iteration limit"),
-    -5: ("failed", "nonconvex (H not positive definite)"),
+    1: (QPStatus.SOLVED, "optimal"),
+    2: (QPStatus.INACCURATE, "soft optimal"),  # only with soft constraints, which are never posed
+    -1: (QPStatus.INFEASIBLE, "infeasible"),
+    -2: (QPStatus.FAILED, "cycling"),
+    -3: (QPStatus.INFEASIBLE, "unbounded"),
+    -4: (QPStatus.MAX_ITER, "iteration limit"),
+    -5: (QPStatus.FAILED, "nonconvex (H not positive definite)"),
     # Not a certificate: also raised for consistent equality rows that are linearly dependent up
     # to round-off (65 of 300 badly scaled draws at primal_tol 1e-12, 14 at 1e-10).
-    -6: ("failed", "overdetermined initial working set (dependent or inconsistent equalities)"),
-    -7: ("max_iter", "time limit"),
+    -6: (
+        QPStatus.FAILED,
+        "overdetermined initial working set (dependent or inconsistent equalities)",
+    ),
+    -7: (QPStatus.MAX_ITER, "time limit"),
 }
 _RAW = {flag: f"{flag}: {text}" for flag, (_, text) in _STATUS.items()}
-_GIVEN = ("solved", "inaccurate", "max_iter")
+_GIVEN = GIVEN
 _MAX_SHAPES = 16  # workspaces kept per state; a cascade level sees a handful of ranks
 
 
@@ -165,7 +168,7 @@ class Backend:
             return _status_only(exc.flag), spaces
         except Exception as exc:  # daqp raises ValueError/TypeError on bad buffers
             spaces.pop(key, None)
-            return QPResult(x=None, status="failed", raw_status=str(exc)), spaces
+            return QPResult(x=None, status=QPStatus.FAILED, raw_status=str(exc)), spaces
         return _result(key, x, flag, info), spaces  # Model.solve returns copies: x, lam are ours
 
     def _one_shot(self, problem: QPProblem) -> QPResult:
@@ -194,7 +197,7 @@ def _result(key: tuple[int, int, int], x: np.ndarray, flag: int, info: dict) -> 
     return QPResult(x, status, _RAW[flag], y, lam[m_eq:], info["iterations"])
 
 
-_UNKNOWN = ("failed", "unknown exit flag")
+_UNKNOWN = (QPStatus.FAILED, "unknown exit flag")
 
 
 def _status_only(flag: int) -> QPResult:

@@ -22,19 +22,19 @@ import osqp
 import scipy.sparse as sp
 
 from solvers.qp._stdout import c_stdout_silenced
-from solvers.qp.base import QPProblem, QPResult
+from solvers.qp.base import QPProblem, QPResult, QPStatus
 from solvers.qp.osqp_settings import TIGHT_SETTINGS
 
 _S = osqp.SolverStatus
 _STATUS = {
-    _S.OSQP_SOLVED: "solved",
-    _S.OSQP_SOLVED_INACCURATE: "inaccurate",
-    _S.OSQP_PRIMAL_INFEASIBLE: "infeasible",
-    _S.OSQP_PRIMAL_INFEASIBLE_INACCURATE: "infeasible",
-    _S.OSQP_DUAL_INFEASIBLE: "infeasible",
-    _S.OSQP_DUAL_INFEASIBLE_INACCURATE: "infeasible",
-    _S.OSQP_MAX_ITER_REACHED: "max_iter",
-    _S.OSQP_TIME_LIMIT_REACHED: "max_iter",
+    _S.OSQP_SOLVED: QPStatus.SOLVED,
+    _S.OSQP_SOLVED_INACCURATE: QPStatus.INACCURATE,
+    _S.OSQP_PRIMAL_INFEASIBLE: QPStatus.INFEASIBLE,
+    _S.OSQP_PRIMAL_INFEASIBLE_INACCURATE: QPStatus.INFEASIBLE,
+    _S.OSQP_DUAL_INFEASIBLE: QPStatus.INFEASIBLE,
+    _S.OSQP_DUAL_INFEASIBLE_INACCURATE: QPStatus.INFEASIBLE,
+    _S.OSQP_MAX_ITER_REACHED: QPStatus.MAX_ITER,
+    _S.OSQP_TIME_LIMIT_REACHED: QPStatus.MAX_ITER,
 }
 
 
@@ -139,10 +139,10 @@ class Backend:
             with quiet:
                 res = solver.solve(raise_error=False)
         except Exception as exc:  # OSQPException, ValueError from a bad setup
-            return QPResult(x=None, status="failed", raw_status=str(exc)), None
+            return QPResult(x=None, status=QPStatus.FAILED, raw_status=str(exc)), None
         info = res.info
-        status = _STATUS.get(info.status_val, "failed")
-        given = status in ("solved", "inaccurate", "max_iter")
+        status = _STATUS.get(info.status_val, QPStatus.FAILED)
+        given = status in (QPStatus.SOLVED, QPStatus.INACCURATE, QPStatus.MAX_ITER)
         result = QPResult(
             x=np.array(res.x) if given else None,
             status=status,

@@ -16,17 +16,17 @@ from typing import Any
 import numpy as np
 import piqp
 
-from solvers.qp.base import QPProblem, QPResult
+from solvers.qp.base import QPProblem, QPResult, QPStatus
 
 _S = piqp.Status
 _STATUS = {
-    _S.PIQP_SOLVED: "solved",
-    _S.PIQP_MAX_ITER_REACHED: "max_iter",
-    _S.PIQP_PRIMAL_INFEASIBLE: "infeasible",
-    _S.PIQP_DUAL_INFEASIBLE: "infeasible",
-    _S.PIQP_NUMERICS: "failed",
-    _S.PIQP_UNSOLVED: "failed",
-    _S.PIQP_INVALID_SETTINGS: "failed",
+    _S.PIQP_SOLVED: QPStatus.SOLVED,
+    _S.PIQP_MAX_ITER_REACHED: QPStatus.MAX_ITER,
+    _S.PIQP_PRIMAL_INFEASIBLE: QPStatus.INFEASIBLE,
+    _S.PIQP_DUAL_INFEASIBLE: QPStatus.INFEASIBLE,
+    _S.PIQP_NUMERICS: QPStatus.FAILED,
+    _S.PIQP_UNSOLVED: QPStatus.FAILED,
+    _S.PIQP_INVALID_SETTINGS: QPStatus.FAILED,
 }
 
 
@@ -84,10 +84,10 @@ class Backend:
                 solver.setup(P=_f(P), c=np.asarray(q, dtype=float), **data)
             status_raw = solver.solve()
         except Exception as exc:  # PIQP raises ValueError on inconsistent dimensions
-            return QPResult(x=None, status="failed", raw_status=str(exc)), None
+            return QPResult(x=None, status=QPStatus.FAILED, raw_status=str(exc)), None
         res = solver.result
-        status = _STATUS.get(status_raw, "failed")
-        given = status in ("solved", "max_iter")
+        status = _STATUS.get(status_raw, QPStatus.FAILED)
+        given = status in (QPStatus.SOLVED, QPStatus.MAX_ITER)
         result = QPResult(
             x=np.array(res.x) if given else None,
             status=status,

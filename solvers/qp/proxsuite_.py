@@ -15,17 +15,17 @@ from typing import Any
 import numpy as np
 import proxsuite
 
-from solvers.qp.base import QPProblem, QPResult
+from solvers.qp.base import QPProblem, QPResult, QPStatus
 
 _NO_LOWER = -1e20  # proxqp's own threshold for an absent bound
 _OUT = proxsuite.proxqp.QPSolverOutput
 _STATUS = {
-    _OUT.PROXQP_SOLVED: "solved",
-    _OUT.PROXQP_MAX_ITER_REACHED: "max_iter",
-    _OUT.PROXQP_PRIMAL_INFEASIBLE: "infeasible",
-    _OUT.PROXQP_DUAL_INFEASIBLE: "infeasible",
-    _OUT.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE: "inaccurate",
-    _OUT.PROXQP_NOT_RUN: "failed",
+    _OUT.PROXQP_SOLVED: QPStatus.SOLVED,
+    _OUT.PROXQP_MAX_ITER_REACHED: QPStatus.MAX_ITER,
+    _OUT.PROXQP_PRIMAL_INFEASIBLE: QPStatus.INFEASIBLE,
+    _OUT.PROXQP_DUAL_INFEASIBLE: QPStatus.INFEASIBLE,
+    _OUT.PROXQP_SOLVED_CLOSEST_PRIMAL_FEASIBLE: QPStatus.INACCURATE,
+    _OUT.PROXQP_NOT_RUN: QPStatus.FAILED,
 }
 
 
@@ -100,11 +100,12 @@ class Backend:
                 )
             qp.solve()
         except Exception as exc:  # proxsuite raises ValueError/RuntimeError from C++
-            return QPResult(x=None, status="failed", raw_status=str(exc)), None
+            return QPResult(x=None, status=QPStatus.FAILED, raw_status=str(exc)), None
         results = qp.results
         info = results.info
-        status = _STATUS.get(info.status, "failed")
-        given = status not in ("infeasible", "failed")  # an iterate worth checking, with its duals
+        status = _STATUS.get(info.status, QPStatus.FAILED)
+        # an iterate worth checking, with its duals
+        given = status not in (QPStatus.INFEASIBLE, QPStatus.FAILED)
         result = QPResult(
             x=np.array(results.x) if given else None,
             status=status,

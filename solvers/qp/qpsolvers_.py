@@ -19,7 +19,7 @@ import numpy as np
 import qpsolvers
 
 from solvers.qp._stdout import c_stdout_silenced
-from solvers.qp.base import QPProblem, QPResult
+from solvers.qp.base import QPProblem, QPResult, QPStatus
 from solvers.qp.osqp_settings import TIGHT_SETTINGS as OSQP_SETTINGS
 
 #: tight settings per qpsolvers solver name (passed as keyword arguments to the solver)
@@ -102,19 +102,23 @@ class Backend:
                     qp, solver=self.solver, verbose=False, **self.tolerances
                 )
         except Exception as exc:  # qpsolvers re-raises solver errors as its own exceptions
-            return QPResult(x=None, status="failed", raw_status=str(exc)), state
+            return QPResult(x=None, status=QPStatus.FAILED, raw_status=str(exc)), state
         raw = _raw_status(sol)
         if not sol.found or sol.x is None or not np.all(np.isfinite(sol.x)):
             # qpsolvers folds every failure into found=False; an iterate might still be there but
             # it cannot be told apart from a certificate of infeasibility, so none is returned.
             low = raw.lower()
             status = (
-                "infeasible" if "infeas" in low else "max_iter" if "max_iter" in low else "failed"
+                QPStatus.INFEASIBLE
+                if "infeas" in low
+                else QPStatus.MAX_ITER
+                if "max_iter" in low
+                else QPStatus.FAILED
             )
             return QPResult(x=None, status=status, raw_status=raw), state
         result = QPResult(
             x=np.array(sol.x, dtype=float),
-            status="solved",
+            status=QPStatus.SOLVED,
             raw_status=raw,
             y=_duals(sol.y, m_eq),
             z=_duals(sol.z, m_in),

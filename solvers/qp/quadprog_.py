@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 import quadprog
 
-from solvers.qp.base import QPProblem, QPResult
+from solvers.qp.base import QPProblem, QPResult, QPStatus
 
 
 def _usable(a: np.ndarray) -> bool:
@@ -82,6 +82,8 @@ class Backend:
             # Never "infeasible": quadprog's "constraints are inconsistent, no solution" also comes
             # for consistent but linearly dependent equality rows (3 draws in 8, measured), so it
             # is no certificate. "matrix G is not positive definite" is a failure too.
-            return QPResult(x=None, status="failed", raw_status=str(exc)), inputs
+            return QPResult(x=None, status=QPStatus.FAILED, raw_status=str(exc)), inputs
         # x and lam are fresh arrays of quadprog's own
-        return QPResult(x, "solved", "solved", -lam[:m_eq], lam[m_eq:], int(iterations[0])), inputs
+        return QPResult(
+            x, QPStatus.SOLVED, "solved", -lam[:m_eq], lam[m_eq:], int(iterations[0])
+        ), inputs
