@@ -14,6 +14,7 @@ from qp_problems import FEASIBLE, infeasible, reference_problems
 
 from solvers.qp import EXPERIMENTAL, available, backend_names, make_backend, missing
 from solvers.qp.base import QPProblem, QPStatus, check
+from solvers.qp.warm import WarmStarted
 from stc.errors import SolverNotFound
 
 NAMES = available(experimental=True)  # the reference QPs hold for experimental ones too
@@ -110,6 +111,38 @@ def test_status_is_a_qpstatus(name):
         result, state = backend.solve(ref.problem, state)
         assert type(result.status) is QPStatus, (ref.name, result.status)
     assert result.status != QPStatus.SOLVED  # the infeasible one
+
+
+#: the backends that keep a solver object per shape (solvers.qp.warm)
+WARM = [n for n in ("osqp", "piqp", "proxsuite") if n in NAMES]
+
+
+@pytest.mark.parametrize("name", WARM)
+def test_warm_backends_share_the_warm_state_skeleton(name):
+    backend = make_backend(name)
+    assert isinstance(backend, WarmStarted)
+    first, second = FEASIBLE["pd_eq_ineq"](0), FEASIBLE["pd_eq_ineq"](1)
+    _, state = backend.solve(first.problem)
+    result, again = backend.solve(second.problem, state)
+    assert again[1] is state[1]  # same shape: the kept object, updated and warm-started
+    _assert_matches(backend, second, result)
+
+
+@pytest.mark.skipif("proxsuite" not in NAMES, reason="proxsuite not installed")
+def test_a_failed_warm_start_is_followed_by_a_cold_one():
+    """A warm update the solver refuses (proxsuite raises: ``g`` of the wrong length, same shape
+    key) is ``failed`` and drops the state: the next call builds a new object, cold, and solves."""
+    backend = make_backend("proxsuite")
+    first, second = FEASIBLE["pd_eq_ineq"](0), FEASIBLE["pd_eq_ineq"](1)
+    _, state = backend.solve(first.problem)
+    p = second.problem
+    broken = QPProblem(p.P, p.q[:-1], p.A, p.b, p.G, p.h)
+    assert broken.shape_key == p.shape_key  # the warm path is taken
+    result, dropped = backend.solve(broken, state)
+    assert result.status is QPStatus.FAILED and result.x is None and dropped is None
+    result, fresh = backend.solve(p, dropped)
+    assert fresh[1] is not state[1]  # a new solver object: the cold start
+    _assert_matches(backend, second, result)
 
 
 def test_unknown_backend_names_the_available_ones():

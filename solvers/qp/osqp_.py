@@ -9,21 +9,22 @@ The data is dense, so the sparse matrices are given a *full* pattern (every entr
 included): the pattern then depends on the shape only and ``update(Px=..., Ax=...)`` is always
 legal, whatever entries happen to be zero this tick. ``P`` and ``q`` are not re-sent when they are
 the very read-only arrays sent last time (the cascade's constant ``P``, ``q``): read-only data
-cannot have changed in between. An equality-only problem's rows go over without stacking.
+cannot have changed in between (:class:`solvers.qp.warm.Sent`). An equality-only problem's rows
+go over without stacking. Setup, update and the cold start after a failure: :mod:`solvers.qp.warm`.
 """
 
 from __future__ import annotations
 
 import contextlib
-from typing import Any
 
 import numpy as np
 import osqp
 import scipy.sparse as sp
 
 from solvers.qp._stdout import c_stdout_silenced
-from solvers.qp.base import QPProblem, QPResult, QPStatus
+from solvers.qp.base import GIVEN, QPProblem, QPResult, QPStatus
 from solvers.qp.osqp_settings import TIGHT_SETTINGS
+from solvers.qp.warm import Sent, WarmStarted
 
 _S = osqp.SolverStatus
 _STATUS = {
@@ -65,22 +66,7 @@ def _values(M: np.ndarray, upper: bool = False) -> np.ndarray:
     return np.asarray(M, dtype=float).ravel(order="F")
 
 
-class _Sent:
-    """What the solver object was last given: ``P`` and ``q`` by identity."""
-
-    __slots__ = ("P", "q")
-
-    def __init__(self, P, q):
-        self.P, self.q = P, q
-
-    def changed(self, P: np.ndarray, q: np.ndarray) -> tuple[bool, bool]:
-        new_P = P is not self.P or P.flags.writeable
-        new_q = q is not self.q or q.flags.writeable
-        self.P, self.q = P, q
-        return new_P, new_q
-
-
-class Backend:
+class Backend(WarmStarted):
     """OSQP backend with tight tolerances and solution polishing.
 
     Args:
@@ -102,48 +88,52 @@ class Backend:
         }
         self.accuracy = 1e-9
 
-    def solve(self, problem: QPProblem, state: Any = None) -> tuple[QPResult, Any]:
-        """Solve ``problem``; ``state`` is ``(shape_key, osqp.OSQP, what it was sent)``."""
-        key = problem.shape_key
-        m_eq = key[1]
-        if key[2]:
+    def _data(self, problem: QPProblem):
+        """``C = [A; G]`` and its bounds (equalities only: ``l = u = b``, no stacking)."""
+        m_in = problem.G.shape[0]
+        if m_in:
             C = np.vstack([problem.A, problem.G])
-            lower = np.concatenate([problem.b, np.full(key[2], -np.inf)])
+            lower = np.concatenate([problem.b, np.full(m_in, -np.inf)])
             upper = np.concatenate([problem.b, problem.h])
-        else:  # equalities only: l = u = b, no stacking
-            C, lower, upper = problem.A, problem.b, problem.b
-        try:
-            if state is not None and state[0] == key:
-                _, solver, sent = state
-                new_P, new_q = sent.changed(problem.P, problem.q)
-                data = {"Ax": _values(C), "l": lower, "u": upper}
-                if new_P:
-                    data["Px"] = _values(problem.P, upper=True)
-                if new_q:
-                    data["q"] = problem.q
-                solver.update(**data)
-            else:
-                solver = osqp.OSQP()
-                solver.setup(
-                    _full_csc(problem.P, upper=True),
-                    problem.q,
-                    _full_csc(C),
-                    lower,
-                    upper,
-                    **self.tolerances,
-                )
-                sent = _Sent(problem.P, problem.q)
-            # Polishing prints to fd 1 when no row is active; equality rows always are, so only
-            # problems without equalities need the (cheap, but not free) redirection.
-            quiet = c_stdout_silenced() if m_eq == 0 else contextlib.nullcontext()
-            with quiet:
-                res = solver.solve(raise_error=False)
-        except Exception as exc:  # OSQPException, ValueError from a bad setup
-            return QPResult(x=None, status=QPStatus.FAILED, raw_status=str(exc)), None
+            return C, lower, upper
+        return problem.A, problem.b, problem.b
+
+    def _setup(self, problem: QPProblem, data) -> tuple[osqp.OSQP, Sent]:
+        C, lower, upper = data
+        solver = osqp.OSQP()
+        solver.setup(
+            _full_csc(problem.P, upper=True),
+            problem.q,
+            _full_csc(C),
+            lower,
+            upper,
+            **self.tolerances,
+        )
+        return solver, Sent(problem.P, problem.q)
+
+    def _update(self, solver: osqp.OSQP, problem: QPProblem, data, sent: Sent) -> None:
+        C, lower, upper = data
+        new_P, new_q = sent.changed(problem.P, problem.q)
+        values = {"Ax": _values(C), "l": lower, "u": upper}
+        if new_P:
+            values["Px"] = _values(problem.P, upper=True)
+        if new_q:
+            values["q"] = problem.q
+        solver.update(**values)
+
+    def _run(self, solver: osqp.OSQP, problem: QPProblem):
+        # Polishing prints to fd 1 when no row is active; equality rows always are, so only
+        # problems without equalities need the (cheap, but not free) redirection.
+        quiet = c_stdout_silenced() if problem.A.shape[0] == 0 else contextlib.nullcontext()
+        with quiet:
+            return solver.solve(raise_error=False)
+
+    def _result(self, solver: osqp.OSQP, res, problem: QPProblem) -> QPResult:
+        m_eq = problem.A.shape[0]
         info = res.info
         status = _STATUS.get(info.status_val, QPStatus.FAILED)
-        given = status in (QPStatus.SOLVED, QPStatus.INACCURATE, QPStatus.MAX_ITER)
-        result = QPResult(
+        given = status in GIVEN
+        return QPResult(
             x=np.array(res.x) if given else None,
             status=status,
             raw_status=str(info.status),
@@ -152,4 +142,3 @@ class Backend:
             iterations=int(info.iter),
             extras={"status_polish": int(info.status_polish)},
         )
-        return result, (key, solver, sent)

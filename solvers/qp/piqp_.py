@@ -6,17 +6,18 @@ lower bound, so ``z_l`` is zero and our ``z`` is ``z_u - z_l``.
 
 The matrices must be Fortran-ordered (PIQP binds Eigen's column-major matrices without a copy).
 ``P`` and ``c`` are not re-sent when they are the very read-only arrays sent last time (the
-cascade's constant ``P``, ``q``): read-only data cannot have changed in between.
+cascade's constant ``P``, ``q``): read-only data cannot have changed in between. Setup, update
+and the cold start after a failure (PIQP raises ``ValueError`` on inconsistent dimensions):
+:mod:`solvers.qp.warm`.
 """
 
 from __future__ import annotations
-
-from typing import Any
 
 import numpy as np
 import piqp
 
 from solvers.qp.base import QPProblem, QPResult, QPStatus
+from solvers.qp.warm import Sent, WarmStarted
 
 _S = piqp.Status
 _STATUS = {
@@ -34,7 +35,7 @@ def _f(M: np.ndarray) -> np.ndarray:
     return np.asfortranarray(M, dtype=float)
 
 
-class Backend:
+class Backend(WarmStarted):
     """PIQP dense backend.
 
     Args:
@@ -55,40 +56,39 @@ class Backend:
         }
         self.accuracy = 1e-9
 
-    def _build(self) -> piqp.DenseSolver:
-        solver = piqp.DenseSolver()
-        for key, value in self.tolerances.items():
-            setattr(solver.settings, key, value)
-        return solver
-
-    def solve(self, problem: QPProblem, state: Any = None) -> tuple[QPResult, Any]:
-        """Solve ``problem``; ``state`` is ``(shape_key, piqp.DenseSolver, (P, q) sent)``."""
-        key = problem.shape_key
-        P, q = problem.P, problem.q
-        data = {
+    def _data(self, problem: QPProblem) -> dict:
+        return {
             "A": _f(problem.A),
             "b": np.asarray(problem.b, dtype=float),
             "G": _f(problem.G),
             "h_u": np.asarray(problem.h, dtype=float),
         }
-        try:
-            if state is not None and state[0] == key:
-                _, solver, (P_sent, q_sent) = state
-                if P is not P_sent or P.flags.writeable:
-                    data["P"] = _f(P)
-                if q is not q_sent or q.flags.writeable:
-                    data["c"] = np.asarray(q, dtype=float)
-                solver.update(**data)
-            else:
-                solver = self._build()
-                solver.setup(P=_f(P), c=np.asarray(q, dtype=float), **data)
-            status_raw = solver.solve()
-        except Exception as exc:  # PIQP raises ValueError on inconsistent dimensions
-            return QPResult(x=None, status=QPStatus.FAILED, raw_status=str(exc)), None
+
+    def _setup(self, problem: QPProblem, data: dict) -> tuple[piqp.DenseSolver, Sent]:
+        solver = piqp.DenseSolver()
+        for key, value in self.tolerances.items():
+            setattr(solver.settings, key, value)
+        P, q = problem.P, problem.q
+        solver.setup(P=_f(P), c=np.asarray(q, dtype=float), **data)
+        return solver, Sent(P, q)
+
+    def _update(self, solver: piqp.DenseSolver, problem: QPProblem, data: dict, sent: Sent):
+        P, q = problem.P, problem.q
+        new_P, new_q = sent.changed(P, q)
+        if new_P:
+            data["P"] = _f(P)
+        if new_q:
+            data["c"] = np.asarray(q, dtype=float)
+        solver.update(**data)
+
+    def _run(self, solver: piqp.DenseSolver, problem: QPProblem):
+        return solver.solve()
+
+    def _result(self, solver: piqp.DenseSolver, status_raw, problem: QPProblem) -> QPResult:
         res = solver.result
         status = _STATUS.get(status_raw, QPStatus.FAILED)
         given = status in (QPStatus.SOLVED, QPStatus.MAX_ITER)
-        result = QPResult(
+        return QPResult(
             x=np.array(res.x) if given else None,
             status=status,
             raw_status=status_raw.name,
@@ -96,4 +96,3 @@ class Backend:
             z=np.array(res.z_u) - np.array(res.z_l) if given else None,
             iterations=int(res.info.iter),
         )
-        return result, (key, solver, (P, q))

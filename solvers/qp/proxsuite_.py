@@ -5,7 +5,8 @@ multipliers in our sign convention (``H x + g + A^T y + C^T z = 0``), so ``y`` a
 through. The lower bound of every row of ``C`` is "minus infinity", which ProxQP takes to be any
 value below ``-1e20``; that array is made once per shape. ``H`` and ``g`` are not re-sent when
 they are the very read-only arrays sent last time (the cascade's constant ``P``, ``q``): read-only
-data cannot have changed in between.
+data cannot have changed in between. Setup, update and the cold start after a failure (proxsuite
+raises ``ValueError``/``RuntimeError`` from C++): :mod:`solvers.qp.warm`.
 """
 
 from __future__ import annotations
@@ -16,6 +17,7 @@ import numpy as np
 import proxsuite
 
 from solvers.qp.base import QPProblem, QPResult, QPStatus
+from solvers.qp.warm import Sent, WarmStarted
 
 _NO_LOWER = -1e20  # proxqp's own threshold for an absent bound
 _OUT = proxsuite.proxqp.QPSolverOutput
@@ -29,7 +31,7 @@ _STATUS = {
 }
 
 
-class Backend:
+class Backend(WarmStarted):
     """ProxQP dense backend.
 
     Args:
@@ -56,7 +58,7 @@ class Backend:
         }
         self.accuracy = 1e-9
 
-    def _build(self, problem: QPProblem) -> Any:
+    def _setup(self, problem: QPProblem, data) -> tuple[Any, Sent]:
         n, m_eq, m_in = problem.shape_key
         qp = proxsuite.proxqp.dense.QP(n, m_eq, m_in)
         for key, value in self.tolerances.items():
@@ -64,49 +66,44 @@ class Backend:
         # Recompute the Ruiz scaling when the data changes: the matrices change every tick.
         qp.settings.update_preconditioner = True
         qp.settings.initial_guess = proxsuite.proxqp.InitialGuess.WARM_START_WITH_PREVIOUS_RESULT
-        return qp
-
-    def solve(self, problem: QPProblem, state: Any = None) -> tuple[QPResult, Any]:
-        """Solve ``problem``; ``state`` is ``(shape_key, proxqp object, what it holds)``."""
-        key = problem.shape_key
         P, q = problem.P, problem.q
-        try:
-            if state is not None and state[0] == key:
-                _, qp, held = state
-                unchanged_H = P is held.P and not P.flags.writeable
-                unchanged_g = q is held.q and not q.flags.writeable
-                qp.update(
-                    None if unchanged_H else P,
-                    None if unchanged_g else q,
-                    problem.A if key[1] else None,
-                    problem.b if key[1] else None,
-                    problem.G if key[2] else None,
-                    held.lower,
-                    problem.h if key[2] else None,
-                    update_preconditioner=True,
-                )
-                held.P, held.q = P, q
-            else:
-                qp = self._build(problem)
-                held = _Held(P, q, np.full(key[2], _NO_LOWER) if key[2] else None)
-                qp.init(
-                    H=P,
-                    g=q,
-                    A=problem.A if key[1] else None,
-                    b=problem.b if key[1] else None,
-                    C=problem.G if key[2] else None,
-                    l=held.lower,
-                    u=problem.h if key[2] else None,
-                )
-            qp.solve()
-        except Exception as exc:  # proxsuite raises ValueError/RuntimeError from C++
-            return QPResult(x=None, status=QPStatus.FAILED, raw_status=str(exc)), None
+        lower = np.full(m_in, _NO_LOWER) if m_in else None  # made once per object
+        qp.init(
+            H=P,
+            g=q,
+            A=problem.A if m_eq else None,
+            b=problem.b if m_eq else None,
+            C=problem.G if m_in else None,
+            l=lower,
+            u=problem.h if m_in else None,
+        )
+        return qp, Sent(P, q, lower)
+
+    def _update(self, qp: Any, problem: QPProblem, data, sent: Sent) -> None:
+        _, m_eq, m_in = problem.shape_key
+        P, q = problem.P, problem.q
+        new_H, new_g = sent.changed(P, q)
+        qp.update(
+            P if new_H else None,
+            q if new_g else None,
+            problem.A if m_eq else None,
+            problem.b if m_eq else None,
+            problem.G if m_in else None,
+            sent.extra,
+            problem.h if m_in else None,
+            update_preconditioner=True,
+        )
+
+    def _run(self, qp: Any, problem: QPProblem) -> None:
+        qp.solve()
+
+    def _result(self, qp: Any, raw, problem: QPProblem) -> QPResult:
         results = qp.results
         info = results.info
         status = _STATUS.get(info.status, QPStatus.FAILED)
         # an iterate worth checking, with its duals
         given = status not in (QPStatus.INFEASIBLE, QPStatus.FAILED)
-        result = QPResult(
+        return QPResult(
             x=np.array(results.x) if given else None,
             status=status,
             raw_status=str(info.status.name),
@@ -115,13 +112,3 @@ class Backend:
             iterations=int(info.iter),
             extras={"pri_res": float(info.pri_res), "dua_res": float(info.dua_res)},
         )
-        return result, (key, qp, held)
-
-
-class _Held:
-    """What the proxqp object was last given: ``H`` and ``g`` by identity, and the lower bounds."""
-
-    __slots__ = ("P", "q", "lower")
-
-    def __init__(self, P, q, lower):
-        self.P, self.q, self.lower = P, q, lower
