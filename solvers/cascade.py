@@ -42,7 +42,7 @@ from solvers.pinv_kernel import level_scale, unit_scale
 from solvers.qp import make_backend
 from solvers.qp.base import QPProblem, QPStatus, check
 from stc.errors import ConfigError
-from stc.hierarchy import Hierarchy, Solution, Status
+from stc.hierarchy import Capabilities, Hierarchy, Solution, Status
 from stc.hierarchy_check import check_hierarchy, verify
 from stc.rank import check_rtol, truncated_svd
 from stc.validate import bool_option, real_option
@@ -61,6 +61,9 @@ class CascadeResolver:
         accuracy: acceptance tolerance of each QP answer; defaults to the backend's declared one.
     """
 
+    #: every form, the QP-native variant (every backend takes inequality rows), not compiled
+    capabilities = Capabilities(forms=FORMS, qp_native=True, inequalities=True)
+
     def __init__(
         self,
         backend: str,
@@ -70,8 +73,10 @@ class CascadeResolver:
         accuracy: float | None = None,
     ):
         rtol = check_rtol(rtol)
-        if form not in FORMS:
-            raise ConfigError("resolver.form", f"must be one of {FORMS}, got {form!r}")
+        if form not in self.capabilities.forms:
+            raise ConfigError(
+                "resolver.form", f"must be one of {self.capabilities.forms}, got {form!r}"
+            )
         qp_native = bool_option("resolver.qp_native", qp_native)  # "no" is truthy, not False
         if accuracy is not None:  # 0 would accept no answer; NaN every answer
             accuracy = real_option("resolver.accuracy", accuracy, 0.0, 1.0, lo_open=True)

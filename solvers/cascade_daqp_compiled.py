@@ -30,7 +30,7 @@ from solvers.qp import daqp_capi as capi
 from solvers.qp.base import QPStatus
 from solvers.qp.daqp_ import _GIVEN, _RAW, _STATUS
 from stc.errors import ConfigError, SolverNotFound, StcError
-from stc.hierarchy import Hierarchy, Solution, Status
+from stc.hierarchy import Capabilities, Hierarchy, Solution, Status
 from stc.hierarchy_check import require_hierarchy, verify
 from stc.rank import NOISE_FLOOR, check_rtol
 from stc.validate import bool_option, int_option, real_option
@@ -200,11 +200,14 @@ class CompiledDaqpCascade:
     """
 
     name = "cascade:daqp-c"
+    #: a compiled cascade of the reduced equality form only (no frozen form, no QP-native variant)
+    capabilities = Capabilities(forms=("reduced",), compiled=True)
+    qp_native = False
     _MAX_SHAPES = 8
 
     def __init__(self, rtol=1e-2, form="reduced", qp_native=False, accuracy=None, iter_limit=None):
         qp_native = bool_option("resolver.qp_native", qp_native)
-        if form != "reduced" or qp_native:
+        if form not in self.capabilities.forms or (qp_native and not self.capabilities.qp_native):
             raise ConfigError("resolver.form", f"{self.name} solves the reduced equality cascade "
                               f"only, got form={form!r}, qp_native={qp_native!r}")  # fmt: skip
         rtol = check_rtol(rtol)

@@ -17,7 +17,7 @@ import numpy as np
 from solvers.draws import PROFILE_SETS, draw_hierarchy, relative_disagreement
 from solvers.pinv import PinvResolver
 from solvers.qp import available
-from solvers.registry import COMPILED_CASCADES, cascade_resolver, compiled_cascades
+from solvers.registry import capabilities, cascade_resolver, compiled_cascades
 from stc.errors import ConfigError
 from stc.validate import int_option
 
@@ -57,17 +57,17 @@ def run_equivalence(
     forms = list(forms)
     pinv = PinvResolver(rtol=rtol)
     exact = PinvResolver(rtol=0.0)
-    resolvers = {  # a compiled cascade solves the reduced form only
+    resolvers = {  # each backend in the forms it declares (daqp-c: the reduced form only)
         resolver_key(b, f): cascade_resolver(b, rtol=rtol, form=f)
         for b in backends
         for f in forms
-        if f == "reduced" or b not in COMPILED_CASCADES
+        if f in capabilities(b).forms
     }
     if not resolvers:
         raise ConfigError(
             "equiv.backend",
-            f"no resolver to check for backends {backends} and forms {forms} (a compiled cascade "
-            "solves the reduced form only)",
+            f"no resolver to check for backends {backends} and forms {forms} (each backend "
+            "solves the forms its capabilities declare: a compiled cascade the reduced one only)",
         )
     rel: dict[str, list[float]] = {k: [] for k in resolvers}
     rel_trunc: dict[str, list[float]] = {k: [] for k in resolvers}

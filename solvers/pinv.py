@@ -24,7 +24,7 @@ from solvers.pinv_kernel import (
     workspace_size,
 )
 from stc.errors import ConfigError, StcError
-from stc.hierarchy import Hierarchy, Solution, Status
+from stc.hierarchy import Capabilities, Hierarchy, Solution, Status
 from stc.hierarchy_check import check_hierarchy, require_hierarchy, verify
 from stc.rank import NOISE_FLOOR, check_rtol, truncated_svd
 from stc.validate import real_option
@@ -42,6 +42,9 @@ class PinvResolver:
 
     name = "pinv"
     KERNELS = ("jacobi", "lapack")
+    #: not a cascade: no form, no QP-native variant
+    capabilities = Capabilities()
+    qp_native = False
 
     def __init__(self, rtol: float = 1e-2, damping: float = 0.0, kernel: str = "jacobi"):
         if kernel not in self.KERNELS:

@@ -1,16 +1,21 @@
-"""Resolver names -> factories; which QP backends this machine has."""
+"""Resolver names -> factories; which QP backends this machine has; what each resolver can do.
+
+Every resolver class declares its :class:`~stc.hierarchy.Capabilities` (``capabilities``);
+:func:`capabilities` answers by name, without building one, so that a caller asks what a name
+can do instead of testing which table it is in.
+"""
 
 from __future__ import annotations
 
 from stc.errors import ConfigError, ConfigTypeError, SolverNotFound
-from stc.hierarchy import Resolver
+from stc.hierarchy import Capabilities, Resolver
 
 METHODS = ("pinv", "cascade")
 
 
-#: whole cascades compiled into one call, selected as a cascade "backend" by name: each solves
-#: the reduced equality cascade only (no frozen form, no QP-native variant), every level still
-#: by the named solver (solvers/cascade_daqp_compiled.py)
+#: whole cascades compiled into one call, selected as a cascade "backend" by name, every level
+#: still by the named solver (solvers/cascade_daqp_compiled.py); what each solves is declared by
+#: its class (:func:`capabilities`: daqp-c, the reduced equality cascade only)
 COMPILED_CASCADES = {"daqp-c": ("solvers.cascade_daqp_compiled", "CompiledDaqpCascade")}
 
 
@@ -26,7 +31,9 @@ def compiled_cascades() -> list[str]:
     return [name for name in COMPILED_CASCADES if _compiled_class(name) is not None]
 
 
-def _compiled_class(name: str):
+def _compiled_class(name: str, runnable: bool = True):
+    """The class of a compiled cascade; ``None`` if it cannot be imported (or, with
+    ``runnable``, if its solver binding cannot run here)."""
     import importlib
 
     module, cls = COMPILED_CASCADES[name]
@@ -34,7 +41,37 @@ def _compiled_class(name: str):
         mod = importlib.import_module(module)
     except ImportError:
         return None
-    return getattr(mod, cls) if mod.capi.AVAILABLE else None
+    return getattr(mod, cls) if mod.capi.AVAILABLE or not runnable else None
+
+
+def capabilities(name: str) -> Capabilities:
+    """What the resolver called ``name`` can do: ``"pinv"``, a QP backend of the cascade
+    (``"osqp"``) or a compiled cascade (``"daqp-c"``), with or without the ``"cascade:"``
+    prefix. Declared by the resolver's class; nothing is built or solved.
+
+    Raises:
+        SolverNotFound: an unknown name, or a compiled cascade whose module cannot be imported.
+    """
+    from solvers.qp import BACKENDS, _listing
+
+    backend = name.removeprefix("cascade:")
+    if name == "pinv":
+        from solvers.pinv import PinvResolver
+
+        return PinvResolver.capabilities
+    if backend in COMPILED_CASCADES:
+        cls = _compiled_class(backend, runnable=False)
+        if cls is None:
+            raise SolverNotFound(f"compiled cascade {backend!r} cannot be imported here")
+        return cls.capabilities
+    if backend in BACKENDS:
+        from solvers.cascade import CascadeResolver
+
+        return CascadeResolver.capabilities
+    raise SolverNotFound(
+        f"unknown resolver {name!r} (not 'pinv', a QP backend or a compiled cascade); "
+        f"{_listing()}; compiled cascades: {', '.join(compiled_cascades()) or 'none'}"
+    )
 
 
 def cascade_resolver(backend: str, **options) -> Resolver:

@@ -12,15 +12,21 @@ from collections.abc import Iterable
 import numpy as np
 
 from solvers.draws import relative_disagreement
-from stc.hierarchy import Hierarchy, Resolver, Solution
+from stc.hierarchy import Capabilities, Hierarchy, Resolver, Solution
 
 
 class RecordingResolver:
-    """A resolver that delegates to ``inner`` and keeps every tick's hierarchy and solution."""
+    """A resolver that delegates to ``inner`` and keeps every tick's hierarchy and solution.
+
+    It answers for ``inner`` what a controller asks a resolver (``name``, ``capabilities``,
+    ``qp_native``): wrapping must not change what the controller poses.
+    """
 
     def __init__(self, inner: Resolver, keep: bool = True):
         self.inner = inner
         self.name = inner.name
+        self.capabilities = getattr(inner, "capabilities", Capabilities())
+        self.qp_native = bool(getattr(inner, "qp_native", False))
         self.keep = keep
         self.ticks: list[tuple[Hierarchy, Solution]] = []
 

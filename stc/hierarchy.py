@@ -292,9 +292,35 @@ class Solution:
         return self
 
 
+@dataclass(frozen=True)
+class Capabilities:
+    """What a resolver can be asked to do, declared by its class (``resolver.capabilities``) and
+    queryable by name before one is built (``solvers.registry.capabilities("daqp-c")``).
+
+    Attributes:
+        forms: the cascade forms it solves (``"reduced"``, ``"frozen"``); empty for a resolver
+            that is not a cascade of QPs (the pinv), which takes no ``form`` option.
+        qp_native: it offers the QP-native variant (``qp_native=True``: active switching rows as
+            hard inequalities, a different controller).
+        inequalities: its QPs take inequality rows ``G x <= h``.
+        compiled: the whole cascade is one compiled call (a *compiled cascade*, selected as a
+            cascade backend by name, e.g. ``"daqp-c"``).
+    """
+
+    forms: tuple[str, ...] = ()
+    qp_native: bool = False
+    inequalities: bool = False
+    compiled: bool = False
+
+
 @runtime_checkable
 class Resolver(Protocol):
-    """Anything that turns a :class:`Hierarchy` into a :class:`Solution`."""
+    """Anything that turns a :class:`Hierarchy` into a :class:`Solution`.
+
+    The resolvers of ``solvers`` also declare their :class:`Capabilities` (``capabilities``) and
+    say whether they pose switching rows as inequalities (``qp_native``); a controller asks
+    those, never the name.
+    """
 
     name: str
 

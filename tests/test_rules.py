@@ -96,3 +96,95 @@ def test_rtol_check_accepts_the_range():
     assert rank.check_rtol(np.float64(1e-2)) == 1e-2
     with pytest.raises(ConfigError, match="'equiv.rtol'"):
         rank.check_rtol(2.0, key="equiv.rtol")
+
+
+# --- resolvers declare capabilities ------------------------------------------------------------
+
+
+def _resolver_names() -> list[str]:
+    from solvers.qp import available
+    from solvers.registry import compiled_cascades
+
+    return ["pinv", *available(), *compiled_cascades()]
+
+
+def _build(name: str, **options):
+    from solvers.registry import make_resolver
+
+    if name == "pinv":
+        return make_resolver("pinv", **options)
+    return make_resolver("cascade", backend=name, **options)
+
+
+@pytest.mark.parametrize("name", _resolver_names())
+def test_capabilities_match_what_the_resolver_accepts(name):
+    """Every form and variant a resolver declares it builds; every other one is a ConfigError."""
+    from solvers.cascade import FORMS
+    from solvers.registry import capabilities
+
+    caps = capabilities(name)
+    assert _build(name).capabilities == caps
+    if name != "pinv":
+        assert capabilities(f"cascade:{name}") == caps
+    for form in FORMS:
+        if form in caps.forms:
+            assert _build(name, form=form).capabilities == caps
+        else:
+            with pytest.raises(ConfigError):
+                _build(name, form=form)
+    if caps.qp_native:
+        assert caps.inequalities  # the variant poses inequality rows
+        assert _build(name, qp_native=True).qp_native
+    else:
+        with pytest.raises(ConfigError):
+            _build(name, qp_native=True)
+    assert _build(name).qp_native is False
+
+
+def test_daqp_c_is_a_compiled_cascade_of_the_reduced_form():
+    from solvers.registry import COMPILED_CASCADES, capabilities, compiled_cascades, make_resolver
+    from stc.hierarchy import Capabilities
+
+    caps = capabilities("daqp-c")
+    assert caps == Capabilities(forms=("reduced",), compiled=True)
+    assert capabilities("cascade:daqp-c") == caps
+    assert not capabilities("daqp").compiled and capabilities("daqp").forms == ("reduced", "frozen")
+    assert set(compiled_cascades()) <= set(COMPILED_CASCADES)
+    if "daqp-c" in compiled_cascades():  # still selected as a backend name, as configs do
+        r = make_resolver("cascade", backend="daqp-c")
+        assert r.name == "cascade:daqp-c" and r.capabilities.compiled
+        cfg = ResolverConfig(method="cascade", backend="daqp-c")
+        cfg.validate()
+        assert make_resolver(cfg.method, **cfg.resolver_options()).capabilities == caps
+
+
+def test_capabilities_of_an_unknown_name_is_solver_not_found():
+    from solvers.registry import capabilities
+    from stc.errors import SolverNotFound
+
+    with pytest.raises(SolverNotFound, match="nope"):
+        capabilities("nope")
+
+
+def test_equivalence_asks_the_capabilities():
+    """``stc equiv`` runs each backend in the forms it declares: daqp-c in the reduced form."""
+    from solvers.equivalence import run_equivalence
+    from solvers.registry import compiled_cascades
+
+    backends = ["daqp", *compiled_cascades()]
+    out = run_equivalence(draws=2, backends=backends, forms=("reduced", "frozen"))
+    expected = {"cascade:daqp", "cascade:daqp:frozen"} | {f"cascade:{b}" for b in backends[1:]}
+    assert set(out) == expected
+    with pytest.raises(ConfigError, match="no resolver to check"):
+        run_equivalence(draws=2, backends=compiled_cascades() or ["nope"], forms=("frozen",))
+
+
+def test_recording_resolver_forwards_what_a_controller_asks():
+    from solvers.registry import make_resolver
+    from solvers.replay import RecordingResolver
+
+    for inner in (make_resolver("pinv"), make_resolver("cascade", backend="daqp", qp_native=True)):
+        rec = RecordingResolver(inner)
+        assert rec.capabilities == inner.capabilities
+        assert rec.qp_native == inner.qp_native
+        assert rec.name == inner.name

@@ -202,3 +202,16 @@ def test_qp_native_variant_poses_barrier_rows():
     np.testing.assert_allclose(hv, -kin.sigma_rr)  # K grad^T qd <= -sigma (003 eq. (25))
     _, _, G1, _ = h.levels[0].split()
     np.testing.assert_allclose(G1, P.K_pc * PC_GRAD @ kin.J)
+
+
+def test_the_native_variant_is_asked_of_the_resolver_not_read_off_its_name():
+    from solvers.replay import RecordingResolver
+
+    native = make_resolver("cascade", backend="daqp", qp_native=True)
+    assert Tracking(ROBOT, P, RecordingResolver(native), 0.005).native
+    assert not Tracking(ROBOT, P, RecordingResolver(make_resolver("pinv")), 0.005).native
+    assert not Tracking(ROBOT, P, make_resolver("cascade", backend="daqp"), 0.005).native
+    # a name is a label: one ending in ":native" does not make the resolver pose inequalities
+    labelled = RecordingResolver(make_resolver("cascade", backend="daqp"))
+    labelled.name = "cascade:daqp:native"
+    assert not Tracking(ROBOT, P, labelled, 0.005).native

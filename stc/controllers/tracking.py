@@ -76,7 +76,7 @@ class Tracking:
             raise ConfigError("controller.q_mid", f"{n} joints, the robot has {robot.n}")
         self.robot, self.p, self.resolver, self.Ts = robot, params, resolver, float(Ts)
         self.n, self.T = n, self.Ts / params.substeps  # 003 section 7.3 viii
-        self.native = str(getattr(resolver, "name", "")).endswith(":native")
+        self.native = bool(getattr(resolver, "qp_native", False))  # asked, not read off the name
         self.saa = SpeedAutoRegulation(params, self.T)
         self.pca = PathConditioning(params, self.T)
         self.K_rr = rr_approach(params)
