@@ -22,7 +22,8 @@ import time
 import numpy as np
 from numba import njit
 
-from solvers import cascade_kernel, pinv_kernel
+import solvers.cascade_kernel as cascade_kernel
+import solvers.pinv_kernel as pinv_kernel
 from solvers.cascade_kernel import _level, _measure_and_lift
 from solvers.numba_deps import track
 from solvers.qp import daqp_, kkt

@@ -39,7 +39,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from solvers import pinv_kernel
+import solvers.pinv_kernel as pinv_kernel
 from solvers.numba_deps import track
 from solvers.pinv_kernel import FASTMATH, _decompose, _residual, level_scale, unit_scale
 from solvers.qp import kkt

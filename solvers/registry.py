@@ -21,7 +21,7 @@ COMPILED_CASCADES = {"daqp-c": ("solvers.cascade_daqp_compiled", "CompiledDaqpCa
 
 def available_backends() -> list[str]:
     """QP backend names usable by the ``cascade`` resolver on this machine."""
-    from solvers import qp
+    import solvers.qp as qp
 
     return qp.available()
 

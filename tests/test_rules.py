@@ -188,3 +188,36 @@ def test_recording_resolver_forwards_what_a_controller_asks():
         assert rec.capabilities == inner.capabilities
         assert rec.qp_native == inner.qp_native
         assert rec.name == inner.name
+
+
+# --- no import cycle through solvers/__init__ --------------------------------------------------
+
+
+def test_no_module_of_solvers_imports_the_package_init():
+    """Inside ``solvers/`` a name is imported from the submodule that defines it: never
+    ``from solvers import X`` (X resolved through ``solvers/__init__``), nor ``import solvers``."""
+    offenders = []
+    for path in _sources("solvers"):
+        for node in ast.walk(ast.parse(path.read_text())):
+            bare = isinstance(node, ast.Import) and any(a.name == "solvers" for a in node.names)
+            if bare or (isinstance(node, ast.ImportFrom) and node.module == "solvers"):
+                offenders.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert offenders == []
+
+
+def test_a_kernel_imports_without_the_registry():
+    """``import solvers.cascade_kernel`` in a fresh interpreter: the package's ``__init__`` runs
+    (Python runs it first) but loads nothing, the registry and the resolvers stay unimported; the
+    package's names still load on first use."""
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, solvers.cascade_kernel\n"
+        "loaded = {m for m in sys.modules if m.startswith(('solvers', 'stc'))}\n"
+        "assert not loaded & {'solvers.registry', 'stc.hierarchy', 'solvers.pinv'}, loaded\n"
+        "from solvers import METHODS, make_resolver\n"
+        "assert METHODS == ('pinv', 'cascade') and make_resolver('pinv').name == 'pinv'\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
+    assert done.returncode == 0, done.stderr
