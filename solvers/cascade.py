@@ -4,7 +4,7 @@ Level ``i`` minimises its residual while the levels above keep their optimal res
 literally (``min ||A_i x - b_i||^2`` under ``A_j x = A_j x_j*``) the Hessian is singular and the
 frozen rows are linearly dependent; solvers then fail or drift (docs/formulations.md).
 So the level's optimum is written through the rank decision that the pseudoinverse takes
-(:func:`solvers.linalg.truncated_svd` of the level's rows in the free space ``Z`` of the levels
+(:func:`stc.rank.truncated_svd` of the level's rows in the free space ``Z`` of the levels
 above, ``A_i Z = U S V^T``): its optimal set is ``U_r^T (A_i x - b_i) = 0`` within that space, and
 the level's QP is the minimum-norm point of it,
 
@@ -38,13 +38,13 @@ import time
 import numpy as np
 
 from solvers.cascade_projector import ProjectorCascade
-from solvers.linalg import truncated_svd
 from solvers.pinv_kernel import level_scale, unit_scale
 from solvers.qp import make_backend
-from solvers.qp.base import QPProblem, check
+from solvers.qp.base import QPProblem, QPStatus, check
 from stc.errors import ConfigError
-from stc.hierarchy import Hierarchy, Solution, Status
+from stc.hierarchy import Capabilities, Hierarchy, Solution, Status
 from stc.hierarchy_check import check_hierarchy, verify
+from stc.rank import check_rtol, truncated_svd
 from stc.validate import bool_option, real_option
 
 FORMS = ("reduced", "frozen")
@@ -61,6 +61,9 @@ class CascadeResolver:
         accuracy: acceptance tolerance of each QP answer; defaults to the backend's declared one.
     """
 
+    #: every form, the QP-native variant (every backend takes inequality rows), not compiled
+    capabilities = Capabilities(forms=FORMS, qp_native=True, inequalities=True)
+
     def __init__(
         self,
         backend: str,
@@ -69,9 +72,11 @@ class CascadeResolver:
         qp_native: bool = False,
         accuracy: float | None = None,
     ):
-        rtol = real_option("resolver.rtol", rtol, 0.0, 1.0, hi_open=True)
-        if form not in FORMS:
-            raise ConfigError("resolver.form", f"must be one of {FORMS}, got {form!r}")
+        rtol = check_rtol(rtol)
+        if form not in self.capabilities.forms:
+            raise ConfigError(
+                "resolver.form", f"must be one of {self.capabilities.forms}, got {form!r}"
+            )
         qp_native = bool_option("resolver.qp_native", qp_native)  # "no" is truthy, not False
         if accuracy is not None:  # 0 would accept no answer; NaN every answer
             accuracy = real_option("resolver.accuracy", accuracy, 0.0, 1.0, lo_open=True)
@@ -199,8 +204,8 @@ class CascadeResolver:
         """Keep the higher levels' answer when a lower level fails; NaN when nothing is kept."""
         verify(hierarchy)  # an Inf written into a task after construction: named, not reported
         if level == 0:
-            status = Status.INFEASIBLE if result.status == "infeasible" else Status.FAILED
-            if result.x is not None and result.status not in ("infeasible", "failed"):
+            status = Status.INFEASIBLE if result.status == QPStatus.INFEASIBLE else Status.FAILED
+            if result.x is not None and result.status not in (QPStatus.INFEASIBLE, QPStatus.FAILED):
                 status = Status.INACCURATE
             x = np.full(hierarchy.n, np.nan)  # never a silent zero command
         else:

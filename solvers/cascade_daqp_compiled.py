@@ -22,16 +22,18 @@ import time
 import numpy as np
 from numba import njit
 
-from solvers import cascade_kernel, pinv_kernel
+import solvers.cascade_kernel as cascade_kernel
+import solvers.pinv_kernel as pinv_kernel
 from solvers.cascade_kernel import _level, _measure_and_lift
-from solvers.linalg import NOISE_FLOOR
 from solvers.numba_deps import track
 from solvers.qp import daqp_, kkt
 from solvers.qp import daqp_capi as capi
+from solvers.qp.base import QPStatus
 from solvers.qp.daqp_ import _GIVEN, _RAW, _STATUS
 from stc.errors import ConfigError, SolverNotFound, StcError
-from stc.hierarchy import Hierarchy, Solution, Status
+from stc.hierarchy import Capabilities, Hierarchy, Solution, Status
 from stc.hierarchy_check import require_hierarchy, verify
+from stc.rank import NOISE_FLOOR, check_rtol
 from stc.validate import bool_option, int_option, real_option
 
 #: exit flags that come with an answer to be judged (daqp_._result keeps ``x`` for these)
@@ -199,14 +201,17 @@ class CompiledDaqpCascade:
     """
 
     name = "cascade:daqp-c"
+    #: a compiled cascade of the reduced equality form only (no frozen form, no QP-native variant)
+    capabilities = Capabilities(forms=("reduced",), compiled=True)
+    qp_native = False
     _MAX_SHAPES = 8
 
     def __init__(self, rtol=1e-2, form="reduced", qp_native=False, accuracy=None, iter_limit=None):
         qp_native = bool_option("resolver.qp_native", qp_native)
-        if form != "reduced" or qp_native:
+        if form not in self.capabilities.forms or (qp_native and not self.capabilities.qp_native):
             raise ConfigError("resolver.form", f"{self.name} solves the reduced equality cascade "
                               f"only, got form={form!r}, qp_native={qp_native!r}")  # fmt: skip
-        rtol = real_option("resolver.rtol", rtol, 0.0, 1.0, hi_open=True)
+        rtol = check_rtol(rtol)
         if accuracy is not None:  # 0 would accept no answer; NaN every answer
             accuracy = real_option("resolver.accuracy", accuracy, 0.0, 1.0, lo_open=True)
         if iter_limit is not None:
@@ -272,7 +277,7 @@ class CompiledDaqpCascade:
                 self._general = CascadeResolver("daqp", rtol=self.rtol, accuracy=self.accuracy)
             return self._general._solve_general(hierarchy)
         level, flag = int(out[LEVEL]), int(out[FLAG])
-        status = _STATUS.get(flag, ("failed", ""))[0]
+        status = _STATUS.get(flag, (QPStatus.FAILED, ""))[0]
         raw = _RAW.get(flag, f"{flag}: unknown exit flag")
         reason = {
             NO_ANSWER: f"no solution (status {raw})",
@@ -282,9 +287,9 @@ class CompiledDaqpCascade:
         }[code]
         if level == 0:
             x = np.full(hierarchy.n, np.nan)  # never a silent zero command
-            given = code != NO_ANSWER and status not in ("infeasible", "failed")
+            given = code != NO_ANSWER and status not in (QPStatus.INFEASIBLE, QPStatus.FAILED)
             state = Status.INACCURATE if given else (
-                Status.INFEASIBLE if status == "infeasible" else Status.FAILED)  # fmt: skip
+                Status.INFEASIBLE if status == QPStatus.INFEASIBLE else Status.FAILED)  # fmt: skip
         else:
             x, state = buf.xs[int(out[CUR])].copy(), Status.DEGRADED
         return Solution(
