@@ -103,3 +103,8 @@ class Interrupted(StcError):
         self.signame = signame
         self.signum = signum
         super().__init__(f"interrupted by {signame}")
+
+
+class MissingExtra(StcError, ImportError):
+    """A feature needs a package of an extra that is not installed; the message names the
+    ``pip install 'stc[extra]'`` that brings it."""

@@ -207,10 +207,8 @@ class Hierarchy:
                     As.append(a)
                     bs.append(bb)
                 m = t.A.shape[0]
-                if t.b.size != m:  # t.b replaced or reshaped after the Task was built
-                    from stc.hierarchy_check import verify  # (a cycle at import time)
-
-                    verify(self)
+                if t.b.size != m:  # t.b replaced or reshaped after the Task was built:
+                    Task(t.A, t.b, t.name, t.switching)  # its checks raise, naming task and field
                 rows += m
             offsets.append(rows)
         # one concatenate for all tasks: vstack's atleast_2d and per-level stacks cost on this path

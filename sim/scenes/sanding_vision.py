@@ -34,12 +34,11 @@ from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
-import small_gicp
 
 from sim.scenes import register_scene
 from sim.scenes.panel import CurvedPanel
 from sim.scenes.sanding import SandingConfig, SandingScene
-from stc.errors import ConfigError
+from stc.errors import ConfigError, MissingExtra
 from stc.rotations import matrix_quat, rpy_to_matrix
 
 METHODS = ("PLANE_ICP", "ICP", "GICP")
@@ -104,23 +103,37 @@ class Registration:
     points: int
 
 
+def _small_gicp():
+    """small_gicp, imported where the vision scene is built: it is the ``[vision]`` extra, and
+    the scene registry imports this module to learn its name whether or not it is installed."""
+    try:
+        import small_gicp
+    except ImportError as exc:
+        raise MissingExtra(
+            "the sanding_vision scene needs small_gicp (pip install 'stc[vision]')"
+        ) from exc
+    return small_gicp
+
+
 class PanelRegistration:
     """ICP of world-frame clouds against the known panel model (small_gicp)."""
 
     def __init__(self, panel: CurvedPanel, config: VisionConfig):
         self.config = config.validate()
+        self._icp = _small_gicp()
         model = sample_panel(panel, config.model_spacing, config.seed)
-        self.target, self.tree = small_gicp.preprocess_points(
+        self.target, self.tree = self._icp.preprocess_points(
             model, downsampling_resolution=config.model_spacing, num_neighbors=config.num_neighbors
         )
 
     def register(self, points: np.ndarray, T_init: np.ndarray, iterations: int) -> Registration:
         """Align ``points`` (world) to the model starting from ``T_init`` (world-from-panel)."""
         cfg = self.config
-        source = small_gicp.PointCloud(np.ascontiguousarray(points, dtype=float))
+        icp = self._icp
+        source = icp.PointCloud(np.ascontiguousarray(points, dtype=float))
         if cfg.method == "GICP":
-            small_gicp.estimate_covariances(source, num_neighbors=cfg.num_neighbors)
-        result = small_gicp.align(
+            icp.estimate_covariances(source, num_neighbors=cfg.num_neighbors)
+        result = icp.align(
             self.target,
             source,
             self.tree,

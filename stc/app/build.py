@@ -12,7 +12,7 @@ import contextlib
 from sim.plant import Plant, PlantConfig
 from sim.scenes import make_scene
 from solvers import available_backends, make_resolver
-from solvers.registry import cascade_resolver, compiled_cascades
+from solvers.registry import capabilities, cascade_resolver, compiled_cascades
 from solvers.replay import RecordingResolver
 from stc.config import Config, ResolverConfig, build_dataclass, resolver_from_spec
 from stc.controllers import controller_classes
@@ -102,5 +102,5 @@ def _compiled(controller, name: str):
 def replay_backends(spec: list[str], form: str = "reduced") -> list[str]:
     if spec != ["all"]:
         return list(spec)
-    compiled = compiled_cascades() if form == "reduced" else []  # they pose the reduced form
-    return available_backends() + compiled
+    # every backend that declares the form (a compiled cascade poses the reduced form only)
+    return [b for b in available_backends() + compiled_cascades() if form in capabilities(b).forms]

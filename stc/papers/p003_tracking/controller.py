@@ -14,11 +14,12 @@ difference of pseudo-code line 7. Eq. (5) is the hierarchy ``J qd = pd_d`` over
 ``B^T qd = b`` (``B`` an orthonormal basis of the null space of ``J``) given to the resolver; its
 answer ``x = qd_d`` is the velocity command. The pinv resolver gives eq. (5) exactly.
 
-QP-native variant (a different controller, compared, not claimed equal): when the resolver's name
-ends in ``:native`` the PC and RR constraints are control-barrier rows of the QPs instead of
-the PCA and RRS: ``K grad^T qd <= -sigma`` (``phi <= 0`` of 003 eq. (17), (25) on the commanded
-velocity), the PC rows on the robot's point at level 1 (the tracking objective is kept as well
-as they allow), the RR rows at level 2 (within the null space). The SAA is kept.
+QP-native variant (a different controller, compared, not claimed equal): when the resolver poses
+switching rows natively (its ``qp_native``, e.g. ``cascade:daqp:native``) the PC and RR
+constraints are control-barrier rows of the QPs instead of the PCA and RRS:
+``K grad^T qd <= -sigma`` (``phi <= 0`` of 003 eq. (17), (25) on the commanded velocity), the PC
+rows on the robot's point at level 1 (the tracking objective is kept as well as they allow), the
+RR rows at level 2 (within the null space). The SAA is kept.
 """
 
 from __future__ import annotations
