@@ -109,7 +109,8 @@ class CascadeResolver:
         n = hierarchy.n
         x = np.zeros(n)
         Z = np.eye(n)  # basis of the space left free by the levels above
-        frozen_C, frozen_d = [], []  # frozen form: compressed rows and their optimal values
+        frozen_C: list[np.ndarray] = []  # frozen form: compressed rows
+        frozen_d: list[np.ndarray] = []  # and their optimal values
         G_all, h_all = np.zeros((0, n)), np.zeros(0)  # QP-native: inequalities kept below
         ranks, worst, iters = [], 0.0, 0
         for i, level in enumerate(hierarchy.levels):
@@ -129,9 +130,10 @@ class CascadeResolver:
                 continue
             problem, lift = self._level_problem(A, b, x, Z, svd, frozen_C, frozen_d, G_all, h_all)
             result, self._states[i] = self.backend.solve(problem, self._states.get(i))
-            ok, reason, acc = check(problem, result, self.accuracy)
-            if not ok:
-                return self._failure(hierarchy, x, i, reason, result, ranks, t0)
+            verdict = check(problem, result, self.accuracy)
+            if not verdict[0]:  # indexed, not unpacked: an accepted verdict has its accuracy
+                return self._failure(hierarchy, x, i, verdict[1], result, ranks, t0)
+            acc = verdict[2]
             worst = max(worst, acc.primal, acc.dual or 0.0)
             iters += result.iterations or 0
             x = lift(result.x)

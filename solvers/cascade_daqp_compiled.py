@@ -121,7 +121,8 @@ def _cascade(A, b, offsets, F, qi, I, rtol, tol):  # pragma: no cover - compiled
             bl[k] = d[k]
             sense[k] = capi.EQUALITY
         qi[capi.P_M] = r  # min 1/2 |dx|^2 s.t. C dx = d: the pinv step, 000 eq. (6)
-        capi.call_quadprog(addr[0], addr[1], addr[2], addr[3])
+        # an @intrinsic's typing context is numba's first argument, not the caller's
+        capi.call_quadprog(addr[0], addr[1], addr[2], addr[3])  # type: ignore[call-arg]
         flag = qi[20 + capi.R_EXITFLAG]
         if fault[0] == i:
             if fault[1] == FAULT_NAN:

@@ -130,7 +130,9 @@ class ProjectorCascade:
         buf = self._buffers_for(hierarchy.n, tuple([A.shape[0] for A, _ in levels]))
         A_all, b_all, mats, R, vecs, P, q = buf.A, buf.b, buf.mats, buf.R, buf.vecs, buf.P, buf.q
         x, x_new = buf.x, buf.x_new  # the kernel zeroes x while no level has kept a direction
-        ranks, accepted, free = [], [], hierarchy.n  # free: dimension the levels above left
+        ranks: list[int] = []
+        accepted: list[tuple[Accuracy, int | None]] = []  # accuracy, iterations of each answer
+        free = hierarchy.n  # dimension the levels above left
         # the last QP answer (level, problem, result, y), measured and lifted by the next
         # compiled call, and that call's arguments for it (none: empty arrays)
         pending, answer_args = None, buf.no_answer
@@ -190,7 +192,7 @@ class ProjectorCascade:
         level, _, result, y = pending
         finite, eq, dual = measure
         acc = Accuracy(eq, 0.0, None if y is None else dual)  # no dual without multipliers
-        ok, reason, acc = judge(result, finite, acc, self.owner.accuracy)
+        ok, reason, _ = judge(result, finite, acc, self.owner.accuracy)  # acc, when ok
         if not ok:
             return self.owner._failure(hierarchy, x.copy(), level, reason, result, ranks, t0)
         accepted.append((acc, result.iterations))  # eq is the primal residual: no G rows

@@ -78,7 +78,8 @@ def draw_hierarchy(rng: np.random.Generator, profile: str, rtol: float = 1e-2) -
     budget = int(n * rng.uniform(0.6, 1.4))
     cuts = np.sort(rng.choice(np.arange(1, max(budget, n_levels + 1)), n_levels - 1, replace=False))
     sizes = np.diff(np.concatenate([[0], cuts, [max(budget, n_levels + 1)]]))
-    levels, above = [], []
+    levels: list[Level] = []
+    above: list[np.ndarray] = []  # the rows of the levels drawn so far
     for i, m in enumerate(sizes):
         m = int(max(1, m))
         A = _level_rows(rng, profile, m, n, above, rtol)
@@ -113,4 +114,4 @@ def scale_levels(rng: np.random.Generator, h: Hierarchy, decades=SCALE_DECADES) 
 
 def relative_disagreement(x: np.ndarray, reference: np.ndarray) -> float:
     """``||x - x_ref|| / max(||x_ref||, 1)``: relative for large answers, absolute near zero."""
-    return float(np.linalg.norm(x - reference) / max(np.linalg.norm(reference), 1.0))
+    return float(np.linalg.norm(x - reference) / max(float(np.linalg.norm(reference)), 1.0))

@@ -17,10 +17,14 @@ import warnings
 from pathlib import Path
 from types import ModuleType
 
+from stc.errors import InputTypeError
+
 
 def _fingerprint(modules: tuple[ModuleType, ...]) -> str:
     digest = hashlib.sha256()
     for module in modules:
+        if module.__file__ is None:  # a namespace or built-in module: no source to hash
+            raise InputTypeError(f"{module.__name__} has no source file to fingerprint")
         digest.update(module.__name__.encode())
         digest.update(Path(module.__file__).read_bytes())
     return digest.hexdigest()

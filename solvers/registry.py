@@ -7,10 +7,20 @@ can do instead of testing which table it is in.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any, Protocol
+
 from stc.errors import ConfigError, ConfigTypeError, SolverNotFound
 from stc.hierarchy import Capabilities, Resolver
 
 METHODS = ("pinv", "cascade")
+
+
+class CascadeLike(Resolver, Protocol):
+    """A cascade resolver (general or compiled): a :class:`Resolver` with the acceptance
+    tolerance of each level's QP answer."""
+
+    accuracy: float
 
 
 #: whole cascades compiled into one call, selected as a cascade "backend" by name, every level
@@ -74,7 +84,7 @@ def capabilities(name: str) -> Capabilities:
     )
 
 
-def cascade_resolver(backend: str, **options) -> Resolver:
+def cascade_resolver(backend: str, **options: Any) -> CascadeLike:
     """``CascadeResolver(backend, **options)``, or the compiled cascade of that name."""
     if backend in COMPILED_CASCADES:
         cls = _compiled_class(backend)
@@ -98,6 +108,7 @@ def make_resolver(method: str, backend: str | None = None, **options) -> Resolve
         SolverNotFound: unknown method or backend (the message lists what is available).
         ConfigError: an option the resolver does not take, or a bad value.
     """
+    factory: Callable[..., Resolver]
     if method == "pinv":
         from solvers.pinv import PinvResolver
 

@@ -44,7 +44,8 @@ def replay(ticks: Iterable[tuple[Hierarchy, Solution]], resolver: Resolver) -> d
     disagreement is :func:`solvers.draws.relative_disagreement` against the recorded ``x``.
     Ticks whose recorded solution itself failed are skipped (nothing to compare against).
     """
-    rels, failures, worst, count = [], 0, -1, 0
+    rels: list[float] = []
+    failures, worst, count = 0, -1, 0
     for i, (h, recorded) in enumerate(ticks):
         if not recorded.found:
             continue

@@ -55,14 +55,16 @@ class TruncatedSVD:
         return self.s.shape[0]
 
 
-def threshold(s_all: np.ndarray, rtol: float, scale: float) -> float:
+def threshold(s_all: np.ndarray, rtol: float, scale: float | np.floating) -> float:
     """000 section 7: singular values below ``rtol * s_max`` are set to zero (rtol = 1e-2), and
     none above the noise floor ``NOISE_FLOOR * scale`` is kept."""
     s_max = s_all[0] if s_all.size else 0.0
     return max(rtol * s_max, NOISE_FLOOR * scale)
 
 
-def truncated_svd(M: np.ndarray, rtol: float, scale: float, full: bool = False) -> TruncatedSVD:
+def truncated_svd(
+    M: np.ndarray, rtol: float, scale: float | np.floating, full: bool = False
+) -> TruncatedSVD:
     """SVD of ``M`` keeping singular values above :func:`threshold`.
 
     Args:

@@ -13,11 +13,13 @@ import contextlib
 import ctypes
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 
+_fflush: Callable[[None], object] | None
 try:  # libc's fflush(NULL) empties the C stdio buffers before fd 1 is restored
-    _fflush = ctypes.CDLL(None).fflush
-    _fflush.argtypes = [ctypes.c_void_p]
+    _libc_fflush = ctypes.CDLL(None).fflush
+    _libc_fflush.argtypes = [ctypes.c_void_p]
+    _fflush = _libc_fflush
 except (OSError, AttributeError):  # not a POSIX libc: nothing buffered to flush
     _fflush = None
 

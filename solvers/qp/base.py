@@ -18,7 +18,7 @@ from __future__ import annotations
 import enum
 import math
 from dataclasses import dataclass, field
-from typing import Any, Protocol
+from typing import Any, Literal, Protocol
 
 import numpy as np
 
@@ -160,7 +160,11 @@ def _accuracy_numpy(problem: QPProblem, x: np.ndarray, result: QPResult) -> Accu
     return Accuracy(eq=eq, ineq=ineq, dual=dual)
 
 
-def check(problem: QPProblem, result: QPResult, tol: float) -> tuple[bool, str, Accuracy | None]:
+# a verdict: ``(ok, reason, accuracy)``; an accepted answer always carries its accuracy
+Verdict = tuple[Literal[True], str, Accuracy] | tuple[Literal[False], str, Accuracy | None]
+
+
+def check(problem: QPProblem, result: QPResult, tol: float) -> Verdict:
     """Accept an answer only if it is finite and meets ``tol`` on the primal (and dual) residual.
 
     Returns ``(ok, reason, accuracy)``. A "solved" status with a wrong or non-finite ``x`` is
@@ -177,21 +181,29 @@ def check(problem: QPProblem, result: QPResult, tol: float) -> tuple[bool, str, 
     fast = equality_accuracy(problem, x, result.y)  # finiteness and residuals in one call
     if fast is not None:
         return judge(result, fast[0], Accuracy(eq=fast[1], ineq=0.0, dual=fast[2]), tol)
-    finite = bool(np.all(np.isfinite(x)))
-    measured = finite and result.status != QPStatus.INFEASIBLE
-    return judge(result, finite, _accuracy_numpy(problem, x, result) if measured else None, tol)
+    if not np.all(np.isfinite(x)):
+        return _non_finite(result)
+    if result.status == QPStatus.INFEASIBLE:  # not measured
+        return _infeasible(result)
+    return judge(result, True, _accuracy_numpy(problem, x, result), tol)
 
 
-def judge(
-    result: QPResult, finite: bool, acc: Accuracy | None, tol: float
-) -> tuple[bool, str, Accuracy | None]:
-    """:func:`check`'s verdict on an answer already measured (``acc`` may be ``None`` only when
-    the answer is not finite or reported infeasible). Also used by the cascade, which measures
-    its equality QPs' answers in its own compiled call with :func:`kkt.kkt_equality`."""
+def _non_finite(result: QPResult) -> Verdict:
+    return False, f"non-finite solution (status {result.raw_status or result.status})", None
+
+
+def _infeasible(result: QPResult) -> Verdict:
+    return False, f"reported infeasible ({result.raw_status})", None
+
+
+def judge(result: QPResult, finite: bool, acc: Accuracy, tol: float) -> Verdict:
+    """:func:`check`'s verdict on an answer already measured (``acc`` is not read when the
+    answer is not finite or reported infeasible). Also used by the cascade, which measures its
+    equality QPs' answers in its own compiled call with :func:`kkt.kkt_equality`."""
     if not finite:
-        return False, f"non-finite solution (status {result.raw_status or result.status})", None
+        return _non_finite(result)
     if result.status == QPStatus.INFEASIBLE:
-        return False, f"reported infeasible ({result.raw_status})", None
+        return _infeasible(result)
     # "not <=" rather than ">": a NaN residual (NaN in the data or in the duals) must fail too.
     if not acc.primal <= tol:
         return False, f"primal residual {acc.primal:.2e} > tolerance {tol:.1e}", acc

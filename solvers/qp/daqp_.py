@@ -72,7 +72,8 @@ class _Workspace:
         self.lower = np.full(m_eq + m_in, -np.inf)
         self.sense = np.concatenate([np.full(m_eq, _EQUALITY), np.zeros(m_in)]).astype(np.intc)
         self.P_sent, self.q_sent = problem.P, problem.q
-        self.taken = (None, None)  # the last (A, b) handed over without a copy
+        # the last (A, b) handed over without a copy
+        self.taken: tuple[np.ndarray | None, np.ndarray | None] = (None, None)
         C, upper, lower = self._rows(problem)
         self.model = daqp.Model()
         current = self.model.settings  # before setup: setup factorises H under these settings

@@ -176,7 +176,11 @@ def _load() -> None:
         REASON = f"{type(exc).__name__}: {exc}"
     AVAILABLE = REASON == ""
     if AVAILABLE:
-        ADDRESS = ctypes.cast(_lib().daqp_quadprog, ctypes.c_void_p).value
+        address = ctypes.cast(_lib().daqp_quadprog, ctypes.c_void_p).value
+        if address is None:  # a NULL symbol: nothing to call
+            AVAILABLE, REASON = False, "daqp_quadprog resolved to a NULL address"
+        else:
+            ADDRESS = address
 
 
 _load()

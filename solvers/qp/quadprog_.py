@@ -29,6 +29,7 @@ def _usable(a: np.ndarray) -> bool:
 
 
 _F64 = np.dtype(np.float64)
+_UNSET = np.zeros(0)  # _Inputs' stand-ins before the first problem
 
 
 class _Inputs:
@@ -37,7 +38,11 @@ class _Inputs:
     __slots__ = ("P_src", "P", "q_src", "a")
 
     def __init__(self):
-        self.P_src = self.P = self.q_src = self.a = None
+        # P and a are read only once P_src and q_src are set (with them): never this stand-in
+        self.P_src: np.ndarray | None = None
+        self.q_src: np.ndarray | None = None
+        self.P: np.ndarray = _UNSET
+        self.a: np.ndarray = _UNSET
 
     def hessian(self, P: np.ndarray) -> np.ndarray:
         if P is self.P_src and not P.flags.writeable:
