@@ -25,7 +25,7 @@ import numpy as np
 
 from sim.model import ArmSpec, ToolGeometry, arm_spec
 from sim.scenes.base import Scene
-from stc.errors import ConfigError, StcError
+from stc.errors import ConfigError, InputTypeError, ShapeError, StcError
 from stc.measurement import Command, Measurement
 from stc.robots import get_robot
 from stc.validate import as_finite, require
@@ -147,9 +147,9 @@ class Plant:
     def apply(self, command: Command) -> None:
         """Hold ``command`` for the next period. Refuses a malformed one before MuJoCo sees it."""
         if not isinstance(command, Command):
-            raise StcError(f"plant.apply: expected a Command, got {type(command).__name__}")
+            raise InputTypeError(f"plant.apply: expected a Command, got {type(command).__name__}")
         if command.value.shape != (self.n,):
-            raise StcError(f"command.value: expected shape ({self.n},), got {command.value.shape}")
+            raise ShapeError("command.value", f"({self.n},)", command.value.shape)
         self._mode = command.mode
         if command.mode == "velocity":
             self._qd_ref = command.value.copy()

@@ -108,3 +108,16 @@ class Interrupted(StcError):
 class MissingExtra(StcError, ImportError):
     """A feature needs a package of an extra that is not installed; the message names the
     ``pip install 'stc[extra]'`` that brings it."""
+
+
+class OutputNotWritable(StcError, OSError):
+    """The output folder (``--out``) cannot be created or written; carries the OS's reason."""
+
+
+class StateError(StcError, RuntimeError):
+    """An object was used out of order or its state is inconsistent (a compiled tick stepped
+    before its reset, state out of step with the controller's)."""
+
+
+class CompiledCallError(StcError, RuntimeError):
+    """Generated code (stc.codegen) ran and reported an error (CasADi's non-zero return)."""

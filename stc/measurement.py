@@ -11,7 +11,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stc.errors import StcError
+from stc.errors import InputValueError, NonFiniteError
 from stc.validate import as_finite
 
 
@@ -37,7 +37,7 @@ class Measurement:
 
     def __post_init__(self):
         if not np.isfinite(self.t):
-            raise StcError(f"measurement.t: non-finite time {self.t!r}")
+            raise NonFiniteError("measurement.t", (), float(self.t))
         q = as_finite("measurement.q", self.q, ndim=1)
         object.__setattr__(self, "q", q)
         object.__setattr__(self, "qd", as_finite("measurement.qd", self.qd, shape=q.shape))
@@ -69,7 +69,7 @@ class Command:
 
     def __post_init__(self):
         if self.mode not in MODES:
-            raise StcError(f"command.mode: must be one of {MODES}, got {self.mode!r}")
+            raise InputValueError(f"command.mode: must be one of {MODES}, got {self.mode!r}")
         v = as_finite("command.value", self.value, ndim=1)
         object.__setattr__(self, "value", v)
         if self.qd_ff is not None:

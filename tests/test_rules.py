@@ -221,3 +221,28 @@ def test_a_kernel_imports_without_the_registry():
     )
     done = subprocess.run([sys.executable, "-c", code], cwd=ROOT, capture_output=True, text=True)
     assert done.returncode == 0, done.stderr
+
+
+def test_every_raise_of_stc_names_a_specific_error():
+    """No bare ``raise StcError(...)`` in stc, solvers or sim: each raise is a subclass that says
+    what went wrong, and each subclass is also the builtin a caller would catch (``ValueError``
+    for a bad value, ``TypeError``, ``LookupError``, ``RuntimeError``, ``OSError``,
+    ``ImportError``), so that ``except ValueError`` works as it does for numpy and scipy."""
+    from stc import errors
+
+    bare = []
+    for package in ("stc", "solvers", "sim"):
+        for path in _sources(package):
+            for node in ast.walk(ast.parse(path.read_text())):
+                if isinstance(node, ast.Raise) and isinstance(node.exc, ast.Call):
+                    f = node.exc.func
+                    if isinstance(f, ast.Name) and f.id == "StcError":
+                        bare.append(f"{path.relative_to(ROOT)}:{node.lineno}")
+    assert bare == []
+    builtins = (ValueError, TypeError, LookupError, RuntimeError, OSError, ImportError)
+    for name in dir(errors):
+        cls = getattr(errors, name)
+        if isinstance(cls, type) and issubclass(cls, errors.StcError):
+            if cls in (errors.StcError, errors.Interrupted):  # the base; a signal, not a fault
+                continue
+            assert issubclass(cls, builtins), name

@@ -16,7 +16,7 @@ import os
 import shutil
 from pathlib import Path
 
-from stc.errors import ConfigError, OutOfSpace, OutputLocked, StcError
+from stc.errors import ConfigError, OutOfSpace, OutputLocked, OutputNotWritable
 
 #: refuse to start (or go on) with less free space than this under --out (a 40 s 000 run
 #: writes ~10 MiB)
@@ -60,7 +60,7 @@ def out_dir(path: str) -> Path:
         probe.write_text("")
         probe.unlink()
     except OSError as exc:
-        raise StcError(f"--out {str(out)!r}: not writable ({exc.strerror})") from exc
+        raise OutputNotWritable(f"--out {str(out)!r}: not writable ({exc.strerror})") from exc
     check_free_space(out)
     return out
 

@@ -27,7 +27,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from stc.errors import CompileError, StcError  # noqa: F401 - CompileError raised here
+from stc.errors import CompiledCallError, CompileError, InputValueError, ShapeError
 
 DEFAULT_CACHE = Path("~/.cache/stc/codegen")
 # no fused multiply-adds (gcc contracts by default where the target has FMA): the C then rounds
@@ -127,11 +127,11 @@ class CompiledFunction:
 
     def _check(self, arrays, sizes, what: str) -> None:
         if len(arrays) != len(sizes):
-            raise StcError(f"{self.name}: {len(arrays)} {what}, expected {len(sizes)}")
+            raise InputValueError(f"{self.name}: {len(arrays)} {what}, expected {len(sizes)}")
         for i, (a, k) in enumerate(zip(arrays, sizes, strict=True)):
             ok = a.dtype == np.float64 and a.shape == (k,) and a.flags.c_contiguous
             if not ok:
-                raise StcError(f"{self.name}: {what} {i} must be float64 ({k},), got {a.shape}")
+                raise ShapeError(f"{self.name}: {what} {i} (float64)", f"({k},)", a.shape)
 
     def plan(self, inputs: list[np.ndarray], outputs: list[np.ndarray]) -> tuple:
         """Pointer arrays for a call reading ``inputs`` and writing ``outputs`` (kept alive by
@@ -145,7 +145,7 @@ class CompiledFunction:
     def call(self, plan: tuple) -> None:
         """One call of the compiled function on the buffers of ``plan``."""
         if self._fn(plan[0], plan[1], self._iw_p, self._w_p, 0) != 0:
-            raise StcError(f"{self.name}: the compiled function returned an error")
+            raise CompiledCallError(f"{self.name}: the compiled function returned an error")
 
     def time_calls(self, plans: list[tuple], count: int) -> np.ndarray:
         """Per-call times (ns) of ``count`` calls in C, cycling over ``plans``' inputs; every
@@ -166,5 +166,5 @@ class CompiledFunction:
             ns.ctypes.data_as(_PTR),
         )
         if rc != 0:
-            raise StcError(f"{self.name}: the compiled function returned an error")
+            raise CompiledCallError(f"{self.name}: the compiled function returned an error")
         return ns

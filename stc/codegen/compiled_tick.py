@@ -25,7 +25,7 @@ import numpy as np
 from stc.codegen.compile import CompiledFunction, compile_library, generate_source
 from stc.codegen.layout import state_from_controller, state_to_controller
 from stc.codegen.tick_000 import IN_NAMES, OUT_NAMES, build_tick_000
-from stc.errors import ConfigError, StcError
+from stc.errors import ConfigError, StateError
 from stc.gains import chattering_band
 from stc.measurement import Command, Measurement
 
@@ -114,7 +114,7 @@ class CompiledTick000:
 
     def step(self, m: Measurement) -> Command:
         if not self._ready:
-            raise StcError("CompiledTick000.step before reset: the state is not initialised")
+            raise StateError("CompiledTick000.step before reset: the state is not initialised")
         self.ticks += 1
         if m.wrench is None or m.q.shape != self._q.shape:  # the controller's own errors
             return self._python_step(m)

@@ -32,7 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stc.errors import StcError
+from stc.errors import StateError
 
 
 @dataclass(frozen=True)
@@ -78,7 +78,7 @@ def state_from_controller(layout: TickLayout, c, out: np.ndarray) -> None:
     prevs = (c.d_sigma.prev, c.d_J.prev, c.d_ref.prev, c.dd_ref.prev)
     first = prevs[0] is None
     if any((p is None) != first for p in prevs):
-        raise StcError("compiled tick: the controller's backward differences are out of step")
+        raise StateError("compiled tick: the controller's backward differences are out of step")
     out[:] = 0.0
     if not first:
         out[s["sigma_prev"]] = prevs[0]

@@ -24,8 +24,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from stc.errors import StcError
-from stc.validate import as_finite
+from stc.errors import InputValueError
+from stc.validate import as_finite, plain
 
 
 @dataclass(frozen=True)
@@ -113,7 +113,7 @@ def boundary_constraint(
         ``phi`` (dimensionless); ``value = sigma_b``; ``rate = sigma_b_dot``.
     """
     if not (m > 1.0 and math.isfinite(m)):
-        raise StcError(f"boundary: exponent m must be a finite number > 1, got {m!r}")
+        raise InputValueError(f"boundary: exponent m must be a finite number > 1, got {plain(m)}")
     p_w = R_w.T @ (np.asarray(p, dtype=float) - o_w)
     sigma, C = superellipse(p_w, center, axes, m)
     row = C @ R_w.T @ Jv

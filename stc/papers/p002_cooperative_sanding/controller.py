@@ -30,7 +30,7 @@ import numpy as np
 
 from stc.controllers import register_controller
 from stc.controllers.base import AccelerationIntegrator, solution_info
-from stc.errors import ConfigError, StcError
+from stc.errors import ConfigError, InputValueError
 from stc.filters import BackwardDifference
 from stc.hierarchy import Hierarchy, Level, Resolver, Task
 from stc.measurement import Command, Measurement
@@ -136,7 +136,7 @@ class CooperativeSanding:
         keys = SENSING[self.p.sensing]
         missing = [k for k in keys if k not in m.extras]
         if missing:
-            raise StcError(
+            raise InputValueError(
                 f"cooperative_sanding (sensing={self.p.sensing!r}) needs the extras {missing}; "
                 f"the scene gives {sorted(m.extras)}"
             )
@@ -146,7 +146,7 @@ class CooperativeSanding:
     def step(self, m: Measurement) -> Command:
         P, robot = self.p, self.robot
         if m.wrench is None:
-            raise StcError("cooperative_sanding needs the F/T wrench (the guidance sensor)")
+            raise InputValueError("cooperative_sanding needs the F/T wrench (the guidance sensor)")
         d, n, R_w, o_w = self.sensing(m)
         J = robot.analytic_jacobian(m.q)
         Jv, Jn = J[:3], robot.jacobian(m.q, "tool")
