@@ -35,12 +35,13 @@ class FirstOrderLowPass:
         if not (math.isfinite(cutoff_hz) and cutoff_hz > 0):
             raise ConfigError("cutoff_hz", f"must be > 0, got {cutoff_hz!r}")
         self.alpha = 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * Ts)
-        self.y = None
+        self.y: np.ndarray | None = None
 
     def reset(self, y0=None) -> None:
         self.y = None if y0 is None else np.array(y0, dtype=float)
 
     def update(self, u) -> np.ndarray:
         u = np.array(u, dtype=float)
-        self.y = u if self.y is None else self.y + self.alpha * (u - self.y)
-        return self.y
+        y = u if self.y is None else self.y + self.alpha * (u - self.y)
+        self.y = y
+        return y

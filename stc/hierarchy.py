@@ -146,7 +146,8 @@ class Level:
         """Indices (in the stacked level) of switching rows that are active."""
         if all(t.switching is None for t in self.tasks):
             return _NO_ROWS  # the common case, on the per-tick path: no allocation
-        idx, offset = [], 0
+        idx: list[np.intp] = []
+        offset = 0
         for t in self.tasks:
             if t.switching is not None:
                 idx.extend(offset + np.flatnonzero(t.switching))

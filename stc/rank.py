@@ -55,7 +55,7 @@ class TruncatedSVD:
         return self.s.shape[0]
 
 
-def threshold(s_all: np.ndarray, rtol: float, scale: float | np.floating) -> float:
+def threshold(s_all: np.ndarray, rtol: float, scale: float | np.floating) -> float | np.floating:
     """000 section 7: singular values below ``rtol * s_max`` are set to zero (rtol = 1e-2), and
     none above the noise floor ``NOISE_FLOOR * scale`` is kept."""
     s_max = s_all[0] if s_all.size else 0.0

@@ -12,6 +12,7 @@ from __future__ import annotations
 import math
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 import pinocchio as pin
@@ -19,6 +20,9 @@ import pinocchio as pin
 from stc.errors import RobotModelError
 from stc.rotations import rpy_from_quat, tool_state_into
 from stc.validate import as_finite
+
+if TYPE_CHECKING:  # CasADi is imported only when the symbolic twin is built
+    from stc.robot_symbolic import SymbolicKinematics
 
 
 @dataclass(frozen=True)
@@ -97,7 +101,7 @@ def _check_vector(name: str, field: str, value, n: int, joints: Sequence[str]) -
     arr = np.asarray(value, dtype=float)
     if arr.shape != (n,):
         raise RobotModelError(f"robot {name!r}: {field} must have shape ({n},), got {arr.shape}")
-    for i in np.flatnonzero(~np.isfinite(arr)):
+    for i in np.flatnonzero(~np.isfinite(arr)).tolist():
         raise RobotModelError(f"robot {name!r}: {field} of {joints[i]} is {float(arr[i])!r}")
     arr.setflags(write=False)
     return arr
@@ -184,7 +188,7 @@ class Robot:
                     f"got {float(self.velocity[i])!r}"
                 )
         self.q_home = _check_vector(self.name, "q_home", q_home, n, names)
-        for i in np.flatnonzero((self.q_home < self.lower) | (self.q_home > self.upper)):
+        for i in np.flatnonzero((self.q_home < self.lower) | (self.q_home > self.upper)).tolist():
             raise RobotModelError(
                 f"robot {self.name!r}: q_home of {names[i]} = {float(self.q_home[i])!r} is outside "
                 f"[{float(self.lower[i])!r}, {float(self.upper[i])!r}]"
@@ -204,7 +208,7 @@ class Robot:
         self.model = self._build_model()
         self.data = self.model.createData()
         self._fid = {f: self.model.getFrameId(f) for f in self.FRAMES}
-        self._symbolic = None
+        self._symbolic: SymbolicKinematics | None = None  # built on first use
 
     def _build_model(self) -> pin.Model:
         """Chain of RZ joints, joint i placed at the constant part of DH row i-1."""
@@ -316,7 +320,7 @@ class Robot:
         span = self.upper - self.lower
         return rng.uniform(self.lower + margin * span, self.upper - margin * span)
 
-    def symbolic(self):
+    def symbolic(self) -> SymbolicKinematics:
         """CasADi functions of the same kinematics (built once, then cached)."""
         if self._symbolic is None:
             from stc.robot_symbolic import build_symbolic

@@ -10,11 +10,12 @@
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from stc.hierarchy import Task
 
 
-def pos(phi: np.ndarray) -> np.ndarray:
+def pos(phi: ArrayLike) -> np.ndarray:
     """002 eq. (9): 1 where ``phi > 0`` (violated), else 0."""
     return (np.asarray(phi, dtype=float) > 0.0).astype(float)
 
@@ -24,7 +25,7 @@ def equality_smc_task(Lg_phi: np.ndarray, phi: np.ndarray, gain: np.ndarray, nam
     return Task(Lg_phi, -np.asarray(gain) * np.sign(phi), name)  # 000 eq. (27)
 
 
-def inequality_smc_task(Lg_phi: np.ndarray, phi: np.ndarray, u_plus, name: str) -> Task:
+def inequality_smc_task(Lg_phi: np.ndarray, phi: ArrayLike, u_plus, name: str) -> Task:
     """002 eq. (9), (17): rows ``Lg_phi qdd = -u+`` switched on while ``phi > 0``.
 
     The activation ``pos(phi)`` is carried by the task, so an inactive row is a zero row for the

@@ -139,7 +139,9 @@ def require(obj, prefix: str, keys, *, strict: bool) -> None:
             raise ConfigTypeError(
                 f"{prefix}.{key}", f"must be a number, got {type(v).__name__} {plain(v)}"
             )
-        if not (np.isfinite(v) and (v > 0 if strict else v >= 0)):
+        # typeshed's numbers.Real declares no comparison with int and is no numpy array-like
+        # (python/mypy#3186): v is narrowed to Real above, and the numbers do compare
+        if not (np.isfinite(v) and (v > 0 if strict else v >= 0)):  # type: ignore[call-overload, operator]
             raise ConfigError(
                 f"{prefix}.{key}", f"must be {'>' if strict else '>='} 0, got {plain(v)}"
             )

@@ -68,7 +68,7 @@ def _backward(x: ca.SX, prev: ca.SX, first: ca.SX, Ts: float) -> ca.SX:
     return ca.if_else(first, ca.SX.zeros(x.shape), (x - prev) / Ts)
 
 
-def _gain(gp, Ts: float, phi: ca.SX, st: dict, layout: TickLayout) -> tuple[ca.SX, dict]:
+def _gain(gp, Ts: float, phi: ca.SX, st: dict, layout: TickLayout) -> tuple[ca.SX | ca.DM, dict]:
     """The switching gain ``g`` of ``SwitchingGain.update`` and the law's new state."""
     W = ca.DM(np.asarray(gp.W, dtype=float))
     if gp.law == "fsg":  # 000 eq. (10): fixed u+, g = Wbar u+

@@ -12,13 +12,19 @@ from typing import Protocol
 
 import numpy as np
 
+from stc.errors import StateError
 from stc.hierarchy import Solution
 from stc.measurement import Command, Measurement
 
 
 class Controller(Protocol):
-    name: str
-    info: dict
+    # read-only members: a controller's class attributes satisfy them, and so does a wrapper's
+    # delegating properties (stc.app.bench.ticks.TimedController)
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def info(self) -> dict: ...  # the last step's figures for the tick log
 
     def reset(self, measurement: Measurement) -> None: ...
 
@@ -37,18 +43,28 @@ class AccelerationIntegrator:
     def __init__(self, Ts: float, mode: str = "position"):
         self.Ts = float(Ts)
         self.mode = mode
-        self.q = self.qd = None
+        self.q: np.ndarray | None = None  # the commanded state, from reset on
+        self.qd: np.ndarray | None = None
 
     def reset(self, q: np.ndarray, qd: np.ndarray) -> None:
         self.q, self.qd = q.copy(), qd.copy()
 
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """The commanded ``(q, qd)``."""
+        if self.q is None or self.qd is None:
+            raise StateError("AccelerationIntegrator.state before reset: no commanded state")
+        return self.q, self.qd
+
     def command(self, qdd: np.ndarray) -> Command:
         """Semi-implicit Euler: ``qd += Ts qdd``, ``q += Ts qd``."""
-        self.qd = self.qd + self.Ts * qdd
-        self.q = self.q + self.Ts * self.qd
+        q, qd = self.q, self.qd
+        if q is None or qd is None:
+            raise StateError("AccelerationIntegrator.command before reset: no commanded state")
+        self.qd = qd = qd + self.Ts * qdd
+        self.q = q = q + self.Ts * qd
         if self.mode == "velocity":
-            return Command("velocity", self.qd)
-        return Command("position", self.q, self.qd)
+            return Command("velocity", qd)
+        return Command("position", q, qd)
 
     def hold(self) -> Command:
         """The previous command with zero acceleration (the loop's fallback)."""

@@ -54,6 +54,7 @@ def rod_dynamics(
                 length**2 / 12.0 * np.outer(u, u) + radius**2 / 4.0 * (np.eye(3) - np.outer(u, u))
             )
         inertia = np.trace(second) * np.eye(3) - second  # from second moments to inertia
-        com = tuple(float(c) for c in start / 2.0)
-        links.append(LinkDynamics(float(m), com, tuple(float(v) for v in np.diag(inertia))))
+        cx, cy, cz = (float(c) for c in start / 2.0)
+        ixx, iyy, izz = (float(v) for v in np.diag(inertia))
+        links.append(LinkDynamics(float(m), (cx, cy, cz), (ixx, iyy, izz)))
     return tuple(links)

@@ -28,7 +28,7 @@ import numpy as np
 
 from stc.controllers import register_controller
 from stc.controllers.base import AccelerationIntegrator, solution_info
-from stc.errors import ConfigError, RunAborted
+from stc.errors import ConfigError, InputValueError, RunAborted
 from stc.filters import BackwardDifference
 from stc.gains import GainParams, SwitchingGain, chattering_band
 from stc.hierarchy import Hierarchy, Level, Resolver, Task
@@ -115,6 +115,8 @@ class SurfaceTreatment:
     def step(self, m: Measurement) -> Command:
         P, robot = self.p, self.robot
         F = m.wrench
+        if F is None:
+            raise InputValueError("surface_treatment needs the F/T wrench (000 eq. (23)-(25))")
         sigma = np.array([F[2] - P.Fz_ref, F[3], F[4]])  # 000 eq. (23)-(25)
         phi = sigma + self.Kc * self.d_sigma.update(sigma)  # 000 eq. (22)
         g = self.gain.update(phi)
@@ -190,11 +192,11 @@ class SurfaceTreatment:
         # sliding mode kept: phi_z changed sign within the gain law's relax window
         w = P.gains.relax + 1
         s = np.sign(phi_z)
-        kept = [
+        changed = [
             (s[k - w + 1 : k + 1].max() > 0) and (s[k - w + 1 : k + 1].min() < 0)
             for k in range(w - 1, len(s))
         ]
-        kept = np.array([False] * (w - 1) + kept)
+        kept = np.array([False] * (w - 1) + changed)
         out["sm_kept_fraction"] = float(np.mean(kept[on])) if on.any() else 0.0
         # 000 eq. (12) in phi's units (N): Ts u+ W with W = Wbar K_s (eq. 28); K_s is the scene's
         # true plate stiffness (the contact and servo in series make the real one a bit lower)

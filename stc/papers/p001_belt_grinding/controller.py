@@ -205,7 +205,7 @@ class BeltGrinding:
         p_ref = self.p0 + u * self.feed + w * self.n
         v_ref, a_ref = ud * self.feed + wd * self.n, udd * self.feed + wdd * self.n
 
-        q, qd = (self.integrator.q, self.integrator.qd) if P.feedback == "command" else (m.q, m.qd)
+        q, qd = self.integrator.state() if P.feedback == "command" else (m.q, m.qd)
         T = robot.fk(q)
         J = robot.jacobian(q, "world")
         Jdot_qd = self.d_J.update(J) @ qd

@@ -90,6 +90,7 @@ class LawSettings:
     contact_threshold_N: float = 2.0  # the law starts when f_x first exceeds this (Assumption 1)
 
     def __post_init__(self):
+        pos: tuple[str, ...]
         pos = ("output_period_s", "filter_hz", "filter_zeta", "offset_unit_m", "offset_limit_m")
         pos += ("derivative_unit_s",)
         for key in (*pos, "f_xd", "contact_threshold_N"):

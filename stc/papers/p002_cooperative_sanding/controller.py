@@ -75,6 +75,7 @@ class CooperativeSandingParams:
     level_breakdown: bool = False  # also solve levels 1 and 1-2 alone, for Figs. 8 and 14
 
     def __post_init__(self):
+        positive: tuple[str, ...]
         positive = ("eps_d", "K_d1", "W", "H", "M", "K_b1", "u1", "K_p2", "K_d2", "F_th")
         positive += ("K_p3", "K_d3")
         for key in positive:
@@ -128,7 +129,7 @@ class CooperativeSanding:
         for f in (self.do_ref, self.dd_oref, self.dp_ref, self.dd_pref):
             f.reset()
         self.cycle = AutomaticCycle(self.p.cycle)
-        self.manual = None  # the mode of the previous tick (None before the first)
+        self.manual: bool | None = None  # the mode of the previous tick (None before the first)
         self.yaw_hold = 0.0
 
     def sensing(self, m: Measurement) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:

@@ -30,7 +30,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from stc.errors import ConfigError
+from stc.errors import ConfigError, StateError
 
 STAGES = ("fast_approach", "slow_approach", "dwell", "retreat")
 HOLD = -1  # stage index of the no-target hold
@@ -74,7 +74,9 @@ class AutomaticCycle:
         self.target = 0
         self.stage = 0 if self.targets else HOLD
         self.held = 0.0  # s dwelt so far in the present stage
-        self._start = self._t0 = self._duration = self._last = None
+        self._start: np.ndarray | None = None  # the present segment, from start() on:
+        self._t0 = self._duration = 0.0  # its start point, time and duration
+        self._last: tuple[float, float] | None = None  # (t, tau) of the last reference
 
     # -- the stage goals, in the world, from the workpiece pose ---------------------------------
     def goal(self, stage: int, R_w: np.ndarray, o_w: np.ndarray) -> np.ndarray:
@@ -107,6 +109,8 @@ class AutomaticCycle:
 
     def reference(self, t: float, R_w: np.ndarray, o_w: np.ndarray) -> np.ndarray:
         """Reference position at ``t``; advances the stage (and target) when one is done."""
+        if self._start is None:
+            raise StateError("AutomaticCycle.reference before start: no segment planned")
         if self.stage == HOLD:
             return self._start.copy()
         while True:

@@ -22,6 +22,7 @@ import math
 
 import numpy as np
 
+from stc.errors import InputValueError
 from stc.papers.p002_cooperative_sanding.constraints import superellipse
 from stc.rotations import quat_matrix, rpy_to_matrix
 
@@ -30,6 +31,14 @@ def _col(records, key) -> np.ndarray | None:
     if not records or key not in records[0]:
         return None
     return np.asarray([r[key] for r in records], dtype=float)
+
+
+def _need(records, key) -> np.ndarray:
+    """:func:`_col` of a column every tick log of the controller has."""
+    col = _col(records, key)
+    if col is None:
+        raise InputValueError(f"002 tick log: no {key!r} column, not a cooperative_sanding log")
+    return col
 
 
 def _intervals(flag: np.ndarray) -> list[tuple[int, int]]:
@@ -50,23 +59,25 @@ def _resume(mode, stage, target) -> tuple[float, int]:
 
 def sanding_metrics(records: list[dict], params, robot, Ts: float) -> dict:
     """The flat metrics dict (see the module docstring)."""
-    P, out = params, {}
+    P = params
+    out: dict[str, float] = {}
     if not records:
         return out
-    q, qd = _col(records, "q"), _col(records, "qd")
-    pose = _col(records, "tool_pose")
+    q, qd = _need(records, "q"), _need(records, "qd")
+    pose = _need(records, "tool_pose")
     band = Ts * P.u1
     out["chattering_band"] = band
     out["approach_band_mps"] = band / P.K_d1
-    phi = _col(records, "phi")
+    phi = _need(records, "phi")
     out["phi_d_max"], out["phi_b_max"] = float(phi[:, 0].max()), float(phi[:, 1].max())
-    act = _col(records, "active")
+    act = _need(records, "active")
     out["approach_activations"] = len(_intervals(act[:, 0] > 0.5))
     out["boundary_activations"] = len(_intervals(act[:, 1] > 0.5))
     out["approach_bound_violation_ctrl"] = max(0.0, out["phi_d_max"] / P.K_d1)
-    out["sigma_b_max_ctrl"] = float(_col(records, "sigma_b").max())
-    d_true, n_true = _col(records, "x_d_true"), _col(records, "x_n_true")
+    out["sigma_b_max_ctrl"] = float(_need(records, "sigma_b").max())
+    d_true = _col(records, "x_d_true")
     if d_true is not None:
+        n_true = _need(records, "x_n_true")  # the scene gives both truths or neither
         d = d_true[:, 0]
         # the true rate of the true distance, panel motion included (eq. (11) leaves it out)
         d_dot = np.diff(d, prepend=d[0]) / Ts
@@ -81,7 +92,7 @@ def sanding_metrics(records: list[dict], params, robot, Ts: float) -> dict:
         z_tool = np.array([rpy_to_matrix(p[3:])[:, 2] for p in pose])
         cos = np.clip(np.einsum("ij,ij->i", z_tool, n_true), -1.0, 1.0)
         out["orientation_rms_rad"] = float(np.sqrt(np.mean(np.arccos(cos) ** 2)))
-    n_ctrl = _col(records, "n")
+    n_ctrl = _need(records, "n")
     z_tool = np.array([rpy_to_matrix(p[3:])[:, 2] for p in pose])
     cos = np.clip(np.einsum("ij,ij->i", z_tool, n_ctrl), -1.0, 1.0)
     out["orientation_rms_ctrl_rad"] = float(np.sqrt(np.mean(np.arccos(cos) ** 2)))
@@ -114,14 +125,14 @@ def sanding_metrics(records: list[dict], params, robot, Ts: float) -> dict:
         d_vis = _col(records, "x_d_vision")
         if d_vis is not None and d_true is not None:
             out["d_error_mm"] = float(np.abs(d_vis[:, 0] - d_true[:, 0]).max() * 1e3)
-    mode, stage, target = _col(records, "mode"), _col(records, "stage"), _col(records, "target")
+    mode, stage, target = _need(records, "mode"), _need(records, "stage"), _need(records, "target")
     out["mode_switches"] = int(np.count_nonzero(np.diff(mode)))
     out["manual_fraction"] = float(np.mean(mode))
     out["resume_correct"], out["resumes"] = _resume(mode, stage, target)
     dwell = (mode < 0.5) & (stage == 2)
     out["dwells"] = len(_intervals(dwell))
     if dwell.any():
-        p_ref = _col(records, "p_ref")
+        p_ref = _need(records, "p_ref")
         err = np.linalg.norm(pose[dwell, :3] - p_ref[dwell, :3], axis=1)
         out["dwell_position_error_mm"] = float(np.median(err) * 1e3)
     return out

@@ -101,7 +101,7 @@ class Tracking:
         self.p_star = flower_reference(0.0)  # p_ref*(0) = p_ref(0), at rest
         self.p_star_dot = np.zeros(3)
         self.qd_d = np.zeros(self.n)
-        self.B = None
+        self.B: np.ndarray | None = None
 
     def _hierarchy(self, kin, B, pd_d, b) -> Hierarchy:
         """003 eq. (5) as two levels; the QP-native variant adds the barrier rows."""
@@ -162,6 +162,8 @@ class Tracking:
             pd_sa = kin.J @ self.qd_d if self.native else pd_d
             self.lam_dot = self.saa.step(pd_sa, self.qd_d)
             sa_on = np.minimum(sa_on, self.saa.u)
+        if sol is None:  # substeps set below 1 after the params were checked
+            raise ConfigError("controller.substeps", f"must be an integer >= 1, got {P.substeps!r}")
         s = np.linalg.svd(kin.J, compute_uv=False)
         self.info = {
             **solution_info(sol),
