@@ -12,6 +12,7 @@ import signal
 import sys
 import threading
 from pathlib import Path
+from typing import Any
 
 from stc.app.outdir import locked, out_dir
 from stc.atomic import write_json_atomic
@@ -26,7 +27,7 @@ def _out(path: str):
 def cmd_backends(args) -> int:
     from solvers import qp
 
-    data = {"available": qp.available(), "missing": qp.missing()}
+    data: dict[str, Any] = {"available": qp.available(), "missing": qp.missing()}
     here = set(qp.available(experimental=True))
     data["experimental"] = {k: v for k, v in qp.EXPERIMENTAL.items() if k in here}
     for name in data["available"]:

@@ -13,6 +13,7 @@ import platform
 import sys
 import time
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -137,7 +138,7 @@ def _run_job(cfg: Config, out: Path, progress_factory, force: bool) -> dict:
     main = cfg.resolver
     key = config_hash(cfg)
     started = time.time()
-    manifest = {
+    manifest: dict[str, Any] = {
         "stc": __version__,
         "python": sys.version.split()[0],
         "platform": platform.platform(),
@@ -154,7 +155,7 @@ def _run_job(cfg: Config, out: Path, progress_factory, force: bool) -> dict:
         replayed = None
         if main_metrics is not None:
             replayed = cached_replay(out, key, backends, main_metrics["log"])
-        if replayed is not None:
+        if main_metrics is not None and replayed is not None:  # (a replay only of a cached run)
             metrics["reused_runs"].append(main.label)
         else:
             pg = progress_factory(main.label) if progress_factory else None

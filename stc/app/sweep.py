@@ -28,7 +28,9 @@ import sys
 import time
 import tomllib
 import traceback
+from collections.abc import Iterable, Sequence
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -99,6 +101,7 @@ def _config_key(sweep: dict, params: dict) -> str:
 def points(sweep: dict) -> list[dict]:
     """The design: every combination (grid) or ``samples`` random choices (random)."""
     keys = list(sweep["grid"])
+    combos: Iterable[Sequence[Any]]
     if sweep["mode"] == "grid":
         combos = itertools.product(*(sweep["grid"][k] for k in keys))
     else:

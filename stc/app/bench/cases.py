@@ -133,7 +133,7 @@ def label(method: str, backend: str | None, opts: dict) -> str:
 
 def machine() -> dict:
     """Where and with what the figures were measured."""
-    versions = {}
+    versions: dict[str, str | None] = {}
     for pkg in PACKAGES:
         try:
             versions[pkg] = md.version(pkg)

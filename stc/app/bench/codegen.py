@@ -20,6 +20,7 @@ import numpy as np
 from solvers import make_resolver
 from stc.app.bench.cases import summarize, timed  # summarize: the one definition of the figures
 from stc.codegen.compiled_tick import CompiledTick000
+from stc.errors import InputValueError
 from stc.measurement import Measurement
 from stc.papers.p000_polishing.controller import SurfaceTreatment, SurfaceTreatmentParams
 from stc.robots import get_robot
@@ -47,6 +48,8 @@ def _recorded_plans(ct: CompiledTick000, ms: list[Measurement]) -> list[tuple]:
     fn, plans = ct.compiled, []
     outs = [np.zeros(k) for k in fn.n_out]
     for m in ms:
+        if m.wrench is None:
+            raise InputValueError("the compiled 000 tick needs the F/T wrench in every measurement")
         ins = [
             np.array([m.t]),
             m.q.copy(),

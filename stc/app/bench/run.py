@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import sys
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 import numpy as np
@@ -24,6 +25,7 @@ from stc.app.bench.targets import evaluate
 from stc.app.bench.ticks import PAPER_CONFIGS, paper_tick
 from stc.atomic import write_json_atomic
 from stc.config import ResolverConfig
+from stc.hierarchy import Hierarchy, Resolver, Solution
 
 
 def _say(text: str) -> None:
@@ -38,13 +40,18 @@ def solve_and_peer_cases(quick: bool, count: int, repeats: int) -> tuple[list[di
     figures of the benchmark issue."""
     hs = sawyer_hierarchies(count)
     reference = [make_resolver("pinv").solve(h).x for h in hs]
-    fns, metas = {}, {}
+    fns: dict[str, Callable[[int], object]] = {}
+    metas: dict[str, dict] = {}
     for method, backend, opts in resolver_specs(quick):
         r = make_resolver(method, backend=backend, **opts)
         key = label(method, backend, opts)
         pairs = zip(hs, reference, strict=True)
         rel = max(relative_disagreement(r.solve(h).x, x) for h, x in pairs)
-        fns[key] = lambda i, r=r: r.solve(hs[i])
+
+        def solve_one(i: int, r: Resolver = r) -> Solution:  # r bound now, as a default
+            return r.solve(hs[i])
+
+        fns[key] = solve_one
         metas[key] = {"name": "solve_000", "resolver": key, "backend": backend or "none",
                       "n": 7, "levels": 3, "max_rel_vs_pinv": rel}  # fmt: skip
     peer_keys = []
@@ -52,7 +59,8 @@ def solve_and_peer_cases(quick: bool, count: int, repeats: int) -> tuple[list[di
         fns[meta["name"]], metas[meta["name"]] = fn, meta
         peer_keys.append(meta["name"])
     stats = timed_interleaved(fns, count, repeats, warmup=20)
-    cases, peers = [], []
+    cases: list[dict] = []
+    peers: list[dict] = []
     for key, meta in metas.items():
         entry = {**meta, **stats[key]}
         (peers if key in peer_keys else cases).append(entry)
@@ -118,7 +126,11 @@ def scaling_cases(quick: bool, repeats: int) -> tuple[list[dict], dict]:
             ns, meds = [], []
             for n in (7, 14, 30, 60):
                 hs = scaled_hierarchies(n, levels, count)
-                stats = timed(lambda i, r=r, hs=hs: r.solve(hs[i]), count, repeats, warmup=5)
+
+                def solve_one(i: int, r: Resolver = r, hs: list[Hierarchy] = hs) -> Solution:
+                    return r.solve(hs[i])
+
+                stats = timed(solve_one, count, repeats, warmup=5)
                 cases.append({"name": "scaling", "resolver": name, "backend": backend or "none",
                               "n": n, "levels": levels, **stats})  # fmt: skip
                 ns.append(n)

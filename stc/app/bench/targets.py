@@ -61,6 +61,7 @@ def evaluate(data: dict) -> list[dict]:
     ]  # fmt: skip
     out = []
     for target, measured, limit, kind, source in rows:
+        met: bool | str
         if not math.isfinite(measured):
             met = "not measured"
         else:

@@ -46,6 +46,10 @@ class TimedController:
         return command
 
     @property
+    def name(self) -> str:
+        return self.inner.name
+
+    @property
     def info(self) -> dict:
         return self.inner.info
 

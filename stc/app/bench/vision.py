@@ -21,8 +21,9 @@ def bench(frames: int = 60, relocate: bool = True) -> dict:
     relocation), so the tracking lag at 30 Hz is part of the figures.
     """
     moves = (PanelMove(0.5, 1.5, pos=(0.55, 0.04, 0.53), rpy=(0.02, -0.02, 0.25)),)
-    scene = VisionSanding(VisionSandingConfig(panel_moves=moves if relocate else ()))
-    plant = Plant(scene, PlantConfig(Ts=1.0 / scene.config.vision.rate_hz, timestep=1.0 / 3000))
+    config = VisionSandingConfig(panel_moves=moves if relocate else ())
+    scene = VisionSanding(config)  # its config is this one, validated in place
+    plant = Plant(scene, PlantConfig(Ts=1.0 / config.vision.rate_hz, timestep=1.0 / 3000))
     errors = []
     for _ in range(frames):
         plant.apply(Command("position", plant.robot.q_home))
