@@ -8,8 +8,6 @@ draw counts as a failure on that draw, and failures make the check fail like a d
 
 from __future__ import annotations
 
-import sys
-import time
 from collections.abc import Callable, Iterable
 
 import numpy as np
@@ -151,20 +149,3 @@ def format_table(results: dict, tolerance: float) -> str:
             f"{backend_tolerance(e, tolerance):7.0e}  {verdict}"
         )
     return "\n".join(lines)
-
-
-def stderr_progress(label: str) -> Callable[[int, int], None]:
-    """A progress line on stderr, redrawn at most ten times a second."""
-    last = [0.0]
-
-    def report(done: int, total: int) -> None:
-        now = time.monotonic()
-        if done == total or now - last[0] > 0.1:
-            last[0] = now
-            bar = "#" * int(30 * done / total)
-            sys.stderr.write(f"\r{label} [{bar:30s}] {done}/{total}")
-            if done == total:
-                sys.stderr.write("\n")
-            sys.stderr.flush()
-
-    return report

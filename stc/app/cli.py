@@ -54,7 +54,8 @@ def cmd_equiv(args) -> int:
 
 
 def _equiv(args, cfg, out: Path) -> int:
-    from solvers.equivalence import format_table, passes, run_equivalence, stderr_progress
+    from solvers.equivalence import format_table, passes, run_equivalence
+    from stc.app.progress import Progress
 
     # the command line's values pass the config's own checks (draws >= 1, seed >= 0, tolerance
     # finite in [0, 1]: a check with no draw or an infinite tolerance cannot fail)
@@ -63,15 +64,19 @@ def _equiv(args, cfg, out: Path) -> int:
     equiv.validate()
     draws, seed, tol = equiv.draws, equiv.seed, equiv.tolerance
     forms = ("reduced", "frozen") if args.form == "both" else (args.form,)
-    results = run_equivalence(
-        draws=draws,
-        seed=seed,
-        rtol=cfg.resolver.rtol,
-        backends=args.backend or None,
-        forms=forms,
-        progress=stderr_progress("equiv"),
-        profile=args.profile,
-    )
+    bar = Progress("equiv")
+    try:
+        results = run_equivalence(
+            draws=draws,
+            seed=seed,
+            rtol=cfg.resolver.rtol,
+            backends=args.backend or None,
+            forms=forms,
+            progress=bar,
+            profile=args.profile,
+        )
+    finally:
+        bar.close()
     print(format_table(results, tol))
     ok = all(passes(e, tol) for e in results.values())
     data = {
@@ -88,15 +93,23 @@ def _equiv(args, cfg, out: Path) -> int:
 
 
 def cmd_run(args) -> int:
-    from solvers.equivalence import stderr_progress
     from stc.app.experiment import metrics_table, run_experiment
+    from stc.app.progress import Progress
     from stc.config import load_config
 
     cfg = load_config(args.config, args.set)
+    bars: list[Progress] = []
+
+    def bar(label: str) -> Progress:
+        bars.append(Progress(label))
+        return bars[-1]
+
     with _out(args.out) as out:
-        metrics = run_experiment(
-            cfg, out, progress_factory=lambda label: stderr_progress(label), force=args.force
-        )
+        try:
+            metrics = run_experiment(cfg, out, progress_factory=bar, force=args.force)
+        finally:
+            for b in bars:  # a run that aborts stops its bar here
+                b.close()
     labels = [cfg.resolver.label, *cfg.compare.closed_loop]
     print(metrics_table(metrics, labels))
     print(f"wrote {out / 'metrics.json'}, logs, plots and manifest.json")
@@ -192,7 +205,10 @@ def cmd_sweep(args) -> int:
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from stc import __version__
+
     p = argparse.ArgumentParser(prog="stc", description="sliding-mode task control")
+    p.add_argument("--version", action="version", version=f"stc {__version__}")
     sub = p.add_subparsers(dest="command", required=True)
 
     b = sub.add_parser("backends", help="list the QP backends available on this machine")
@@ -227,7 +243,7 @@ def build_parser() -> argparse.ArgumentParser:
     r.set_defaults(func=cmd_run)
 
     bn = sub.add_parser("bench", help="solver latency, control ticks, scaling and peers")
-    bn.add_argument("--quick", action="store_true", help="fewer backends and calls (< 2 min)")
+    bn.add_argument("--quick", action="store_true", help="fewer backends and calls (~5 s)")
     bn.add_argument("--out", default="out", help="folder for bench.json and bench.png")
     bn.set_defaults(func=cmd_bench)
 

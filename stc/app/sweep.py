@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from stc import __version__
+from stc.app.progress import Progress
 from stc.atomic import write_json_atomic
 from stc.errors import ConfigError, Interrupted, OutOfSpace
 
@@ -157,14 +158,6 @@ def run_point(base: str, fixed: dict, point: dict, out: str, force: bool = False
     return result
 
 
-def _progress(done: int, total: int, failed: int) -> None:
-    bar = "#" * int(30 * done / max(total, 1))
-    sys.stderr.write(f"\rsweep [{bar:30s}] {done}/{total} points ({failed} failed)")
-    if done == total:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
-
-
 def run_sweep(
     path: Path, out: Path, scheduler: str | None = None, workers: int = 2, force: bool = False
 ) -> dict:
@@ -189,17 +182,19 @@ def run_sweep(
         cluster = LocalCluster(n_workers=workers, threads_per_worker=1, processes=True,
                                dashboard_address=None)  # fmt: skip
         client = Client(cluster)
+    bar = Progress("sweep")
     try:
         failed = sum(r["status"] != "ok" for r in results.values())
-        _progress(len(results), len(design), failed)
+        bar(len(results), len(design), f"{failed} failed")
         futures = [client.submit(run_point, str(sweep["base"]), sweep["set"], p, str(out), force,
                                  key=f"point-{p['id']}", pure=False) for p in todo]  # fmt: skip
         for fut in as_completed(futures):
             r = fut.result()
             results[r["id"]] = r
             failed += r["status"] != "ok"
-            _progress(len(results), len(design), failed)
+            bar(len(results), len(design), f"{failed} failed")
     finally:
+        bar.close()
         client.close()
         if cluster is not None:
             cluster.close()

@@ -181,7 +181,10 @@ class SurfaceTreatment:
             out["tilt_rms_rad"] = float(np.sqrt(np.mean(np.square(np.array(tilt)[on]))))
         circle = t - t[0] >= P.circle_start_s
         e_xy = np.array([np.subtract(r["pose_ref"][:2], r["pose"][:2]) for r in records])
-        out["tracking_rmse_m"] = float(np.sqrt(np.mean(np.sum(e_xy[circle] ** 2, axis=1))))
+        # undefined (NaN, null in metrics.json) when the run ends before the circle starts
+        out["tracking_rmse_m"] = (
+            float(np.sqrt(np.mean(np.sum(e_xy[circle] ** 2, axis=1)))) if circle.any() else math.nan
+        )
         if "x_lift" in records[0]:
             lift = np.array([r["x_lift"][0] for r in records])
             soft, rest = on & (lift > 0.5), on & (lift < 1e-6)
