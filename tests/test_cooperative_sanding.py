@@ -78,6 +78,13 @@ def test_the_run_writes_the_002_figures(approach):
     names = plot_sanding(out, ["pinv"])
     for name in ("approach.png", "approach_phase.png", "boundary.png", "levels.png"):
         assert name in names and (out / name).stat().st_size > 0
+    from PIL import Image
+
+    from sim.record import read_log
+
+    # without the per-level breakdown, levels.png has two panels (qdd_c, q_c), none left empty
+    if "qdd_levels" not in read_log(out / "pinv.runlog.jsonl")[1][0]:
+        assert Image.open(out / "levels.png").size[1] == round(2 * 2.0 * 110)
 
 
 @pytest.fixture(scope="module")

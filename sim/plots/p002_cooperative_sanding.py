@@ -132,7 +132,7 @@ def plot_sanding(
         save_figure(fig, out, "trajectory.png", written, grid=False)
 
     levels = _col(rec, "qdd_levels")
-    fig, ax = _stack(3 if levels is None else 5)
+    fig, ax = _stack(2 if levels is None else 5)  # qdd_c and q_c, after the levels if logged
     k = 0
     if levels is not None:
         for i in range(3):
