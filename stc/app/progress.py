@@ -10,7 +10,11 @@ from __future__ import annotations
 import sys
 import time
 from collections.abc import Callable
-from typing import TextIO
+from typing import TYPE_CHECKING, TextIO
+
+if TYPE_CHECKING:  # rich is imported on the first bar drawn
+    from rich.progress import Progress as RichProgress
+    from rich.progress import TaskID
 
 #: plain-line mode: a line at least this often (s), and at every tenth of the job
 LINE_EVERY_S = 10.0
@@ -30,8 +34,8 @@ class Progress:
         self.label = label
         self.stream = stream if stream is not None else sys.stderr
         self.terminal = self.stream.isatty() if terminal is None else terminal
-        self._bar = None  # rich's Progress, started on the first report
-        self._task = None
+        self._bar: RichProgress | None = None  # rich's Progress, started on the first report
+        self._task: TaskID | None = None  # its task, added with it
         self._last_line = (-1, 0.0)  # (tenth of the job, time) of the last plain line
         self.finished = False
 
@@ -46,12 +50,13 @@ class Progress:
             self.close()
 
     def _draw(self, done: int, total: int, note: str) -> None:
-        if self._bar is None:
+        bar, task = self._bar, self._task
+        if bar is None or task is None:
             from rich.console import Console
             from rich.progress import BarColumn, MofNCompleteColumn, TextColumn, TimeElapsedColumn
             from rich.progress import Progress as RichProgress
 
-            self._bar = RichProgress(
+            bar = self._bar = RichProgress(
                 TextColumn("{task.description}"),
                 BarColumn(),
                 MofNCompleteColumn(),
@@ -59,9 +64,9 @@ class Progress:
                 TextColumn("{task.fields[note]}"),
                 console=Console(file=self.stream),
             )
-            self._bar.start()
-            self._task = self._bar.add_task(self.label, total=total, note=note)
-        self._bar.update(self._task, completed=done, total=total, note=note)
+            bar.start()
+            task = self._task = bar.add_task(self.label, total=total, note=note)
+        bar.update(task, completed=done, total=total, note=note)
 
     def _line(self, done: int, total: int, note: str) -> None:
         tenth = int(10 * done / total) if total else 10
