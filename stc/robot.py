@@ -127,7 +127,8 @@ class Robot:
     Args:
         name: robot name used in messages.
         dh: one ``DHRow`` per joint.
-        lower, upper: joint position limits, rad (lower < upper, never swapped).
+        lower: joint lower position limits, rad (lower < upper, never swapped).
+        upper: joint upper position limits, rad.
         velocity: joint velocity limits, rad/s (> 0).
         q_home: home posture, within the limits.
         tool: flange -> tool tip transform (identity if None).
