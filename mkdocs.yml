@@ -5,6 +5,12 @@ docs_dir: docs
 site_dir: site
 strict: true
 use_directory_urls: true
+# a link to a missing page or heading fails the strict build (anchors are only "info" by default)
+validation:
+  links:
+    not_found: warn
+    anchors: warn
+    unrecognized_links: warn
 
 theme:
   name: material
