@@ -87,6 +87,7 @@ nav:
       - stc.rank: api/stc.rank.md
       - stc.robot: api/stc.robot.md
       - stc.robots: api/stc.robots.md
+      - stc.smc: api/stc.smc.md
       - stc.errors: api/stc.errors.md
       - stc.config: api/stc.config.md
       - solvers.registry: api/solvers.registry.md
