@@ -1,4 +1,4 @@
-"""The ``stc`` command: ``stc backends | equiv | run | bench | design | sweep``.
+"""The ``stc`` command: ``stc backends | equiv | run | bench | design | sweep | export``.
 
 This is the application entry point, the one module of ``stc`` that wires in ``solvers`` (and,
 later, ``sim``); it imports them lazily so that ``stc --help`` stays fast.
@@ -191,6 +191,17 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_export(args) -> int:
+    from stc.app.export import check, default_out, export_run
+
+    check(args.run_dir, args.format)  # typed errors before --out is made
+    with _out(args.out or str(default_out(args.run_dir))) as out:
+        written = export_run(args.run_dir, out, args.format)
+    for path in written:
+        print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="stc", description="sliding-mode task control")
     sub = p.add_subparsers(dest="command", required=True)
@@ -250,6 +261,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--allow-partial", action="store_true", help="exit 0 even if some points failed"
     )
     sw.set_defaults(func=cmd_sweep)
+
+    ex = sub.add_parser("export", help="a run folder's logs as Parquet, CSV or MCAP (Foxglove)")
+    ex.add_argument("run_dir", help="a run folder of 'stc run' (its *.runlog.jsonl)")
+    ex.add_argument(
+        "--format", action="append", required=True, help="parquet, csv or mcap (repeatable)"
+    )
+    ex.add_argument("--out", default=None, help="folder for the files (default RUN_DIR/export)")
+    ex.set_defaults(func=cmd_export)
     return p
 
 
