@@ -145,7 +145,8 @@ def check(run_dir: str | Path, formats: list[str]) -> tuple[dict, list[str]]:
 def export_run(run_dir: str | Path, out: Path, formats: list[str]) -> list[Path]:
     """Export the run folder ``run_dir`` into the (checked, locked) folder ``out``."""
     logs, formats = check(run_dir, formats)
-    run_dir = Path(run_dir)
+    run_dir, out = Path(run_dir), Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     if run_dir.resolve() == out.resolve():  # its lock is ours already
         return export_logs(logs, out, formats)
     with not_being_written(run_dir):

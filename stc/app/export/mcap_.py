@@ -100,8 +100,8 @@ def _types(value) -> dict:
 
 def _merge(a: dict, b: dict) -> dict:
     """The schema of values of schema ``a`` or ``b`` (a small union: types, items, props)."""
-    if not a:
-        return b
+    if not a or not b:
+        return a or b
     ta = set(a["type"] if isinstance(a["type"], list) else [a["type"]])
     tb = set(b["type"] if isinstance(b["type"], list) else [b["type"]])
     types = ta | tb
