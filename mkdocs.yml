@@ -81,6 +81,7 @@ nav:
   - Reliability: reliability.md
   - Performance: performance.md
   - Code generation: codegen.md
+  - Outputs: outputs.md
   - API reference:
       - api/index.md
       - stc.hierarchy: api/stc.hierarchy.md
