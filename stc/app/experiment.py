@@ -9,6 +9,7 @@ The main run records every tick's hierarchy (tick replay); each further resolver
 
 from __future__ import annotations
 
+import dataclasses
 import platform
 import sys
 import time
@@ -148,6 +149,9 @@ def _run_job(cfg: Config, out: Path, progress_factory, force: bool) -> dict:
     }
     metrics: dict = {"reused_runs": []}
     try:
+        # the whole config as run (every default filled in): `stc render` rebuilds the scene
+        # from it, `stc report` shows it
+        write_json_atomic(out / "config.json", dataclasses.asdict(cfg))
         # the main run and its replay are reused together (the replay needs the recorded ticks)
         backends = replay_backends(cfg.compare.replay, main.form)
         main_metrics = None if force else cached_run(out, main.label, key)
