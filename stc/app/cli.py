@@ -1,4 +1,4 @@
-"""The ``stc`` command: ``stc backends | equiv | run | bench | design | sweep``.
+"""The ``stc`` command: ``stc backends | equiv | run | bench | design | sweep | report``.
 
 This is the application entry point, the one module of ``stc`` that wires in ``solvers`` (and,
 later, ``sim``); it imports them lazily so that ``stc --help`` stays fast.
@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import argparse
 import dataclasses
+import math
 import signal
 import sys
 import threading
@@ -15,7 +16,7 @@ from pathlib import Path
 
 from stc.app.outdir import locked, out_dir
 from stc.atomic import write_json_atomic
-from stc.errors import Interrupted, StcError
+from stc.errors import ConfigError, Interrupted, StcError
 
 
 def _out(path: str):
@@ -100,6 +101,7 @@ def cmd_run(args) -> int:
     labels = [cfg.resolver.label, *cfg.compare.closed_loop]
     print(metrics_table(metrics, labels))
     print(f"wrote {out / 'metrics.json'}, logs, plots and manifest.json")
+    print(f"one page of it all: stc report {out}")
     if metrics.get("aborted"):
         print(f"run aborted: {metrics['aborted']}", file=sys.stderr)
         return 1
@@ -191,6 +193,24 @@ def cmd_sweep(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from stc.app.report import write_report
+
+    run_dir = Path(args.run_dir)
+    if not (run_dir / "manifest.json").is_file():
+        raise ConfigError("RUN_DIR", f"{args.run_dir!r} is not a `stc run` folder (no manifest)")
+    tol = args.tolerance
+    if tol is not None and not (math.isfinite(tol) and 0 <= tol <= 1):
+        raise ConfigError("--tolerance", f"must be a finite number in [0, 1], got {tol!r}")
+    if args.out is None:  # into the run folder: not while a command writes it
+        with locked(run_dir):
+            path = write_report(run_dir, None, tol)
+    else:
+        path = write_report(run_dir, Path(args.out), tol)
+    print(f"wrote {path}")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="stc", description="sliding-mode task control")
     sub = p.add_subparsers(dest="command", required=True)
@@ -250,6 +270,14 @@ def build_parser() -> argparse.ArgumentParser:
         "--allow-partial", action="store_true", help="exit 0 even if some points failed"
     )
     sw.set_defaults(func=cmd_sweep)
+
+    rp = sub.add_parser("report", help="one self-contained HTML page of a `stc run` folder")
+    rp.add_argument("run_dir", help="a folder written by `stc run --out`")
+    rp.add_argument("--out", default=None, help="the HTML file (default RUN_DIR/report.html)")
+    rp.add_argument(
+        "--tolerance", type=float, default=None, help="replay pass mark (default equiv.tolerance)"
+    )
+    rp.set_defaults(func=cmd_report)
     return p
 
 
