@@ -121,3 +121,8 @@ class StateError(StcError, RuntimeError):
 
 class CompiledCallError(StcError, RuntimeError):
     """Generated code (stc.codegen) ran and reported an error (CasADi's non-zero return)."""
+
+
+class RenderUnavailable(StcError, RuntimeError):
+    """Offscreen rendering (``stc render``) found no OpenGL backend it could load: no display
+    and no EGL or OSMesa library, or a ``MUJOCO_GL`` naming one that is absent."""

@@ -1,4 +1,4 @@
-"""The ``stc`` command: ``stc backends | equiv | run | bench | design | sweep | report``.
+"""The ``stc`` command: ``stc backends | equiv | run | bench | design | sweep | report | render``.
 
 This is the application entry point, the one module of ``stc`` that wires in ``solvers`` (and,
 later, ``sim``); it imports them lazily so that ``stc --help`` stays fast.
@@ -7,6 +7,7 @@ later, ``sim``); it imports them lazily so that ``stc --help`` stays fast.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
 import math
 import signal
@@ -101,7 +102,7 @@ def cmd_run(args) -> int:
     labels = [cfg.resolver.label, *cfg.compare.closed_loop]
     print(metrics_table(metrics, labels))
     print(f"wrote {out / 'metrics.json'}, logs, plots and manifest.json")
-    print(f"one page of it all: stc report {out}")
+    print(f"one page of it all: stc report {out}  (a video: stc render {out})")
     if metrics.get("aborted"):
         print(f"run aborted: {metrics['aborted']}", file=sys.stderr)
         return 1
@@ -211,6 +212,22 @@ def cmd_report(args) -> int:
     return 0
 
 
+def cmd_render(args) -> int:
+    from solvers.equivalence import stderr_progress
+    from stc.app.render import render_run
+
+    run_dir = Path(args.run_dir)
+    if not (run_dir / "manifest.json").is_file():
+        raise ConfigError("RUN_DIR", f"{args.run_dir!r} is not a `stc run` folder (no manifest)")
+    out = None if args.out is None else Path(args.out)
+    options = dict(label=args.label, fps=args.fps, width=args.width, height=args.height)
+    progress = stderr_progress("render")
+    with contextlib.nullcontext() if out is not None else locked(run_dir):  # into the run folder
+        r = render_run(run_dir, out=out, camera=args.camera, progress=progress, **options)
+    print(f"wrote {r['path']}: {r['frames']} frames, {r['seconds']:.2f} s at {r['fps']:g} fps")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     p = argparse.ArgumentParser(prog="stc", description="sliding-mode task control")
     sub = p.add_subparsers(dest="command", required=True)
@@ -278,6 +295,16 @@ def build_parser() -> argparse.ArgumentParser:
         "--tolerance", type=float, default=None, help="replay pass mark (default equiv.tolerance)"
     )
     rp.set_defaults(func=cmd_report)
+
+    rn = sub.add_parser("render", help="an MP4 of a `stc run` from its tick log (offscreen GL)")
+    rn.add_argument("run_dir", help="a folder written by `stc run --out`")
+    rn.add_argument("--label", default=None, help="which run, e.g. cascade:daqp (default: main)")
+    rn.add_argument("--fps", type=float, default=30.0, help="frames per second of the video")
+    rn.add_argument("--width", type=int, default=640, help="pixels (even)")
+    rn.add_argument("--height", type=int, default=480, help="pixels (even)")
+    rn.add_argument("--camera", default=None, help="a camera of the model (default: a free view)")
+    rn.add_argument("--out", default=None, help="the MP4 file (default RUN_DIR/<label>.mp4)")
+    rn.set_defaults(func=cmd_render)
     return p
 
 
