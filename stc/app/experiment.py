@@ -149,8 +149,8 @@ def _run_job(cfg: Config, out: Path, progress_factory, force: bool) -> dict:
     }
     metrics: dict = {"reused_runs": []}
     try:
-        # the whole config as run (every default filled in): `stc render` rebuilds the scene
-        # from it, `stc report` shows it
+        # the config as run (--set applied, stc's own tables with their defaults): `stc render`
+        # rebuilds the scene from it, `stc report` shows it
         write_json_atomic(out / "config.json", dataclasses.asdict(cfg))
         # the main run and its replay are reused together (the replay needs the recorded ticks)
         backends = replay_backends(cfg.compare.replay, main.form)

@@ -130,7 +130,8 @@ def config_toml(config: dict, prefix: str = "") -> str:
     lines = [f"{k} = {_toml_value(v)}" for k, v in config.items() if not isinstance(v, dict)]
     for k, v in config.items():
         if isinstance(v, dict):
-            lines += ["", f"[{prefix}{k}]", config_toml(v, f"{prefix}{k}.")]
+            body = config_toml(v, f"{prefix}{k}.")
+            lines += ["", f"[{prefix}{k}]"] + ([body] if body else [])
     return "\n".join(lines).strip("\n")
 
 
@@ -227,7 +228,9 @@ def build_report(run_dir: Path, tolerance: float | None = None) -> str:
     parts.append("<h2>Config</h2>")
     if isinstance(config, dict):
         parts.append(
-            "<p>From <code>config.json</code>: the whole config as run, defaults filled in.</p>"
+            "<p>From <code>config.json</code>: the config as run, <code>--set</code> applied; "
+            "the stc tables with every default, the plant, safety, scene and controller tables "
+            "as given (their defaults live beside their code).</p>"
             f"<pre>{_e(config_toml(config))}</pre>"
         )
     else:
