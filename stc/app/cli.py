@@ -1,4 +1,5 @@
-"""The ``stc`` command: ``stc backends | equiv | run | bench | design | sweep | export``.
+"""The ``stc`` command: ``stc backends | equiv | run | bench | design | sweep | export | report |
+render``.
 
 This is the application entry point, the one module of ``stc`` that wires in ``solvers`` (and,
 later, ``sim``); it imports them lazily so that ``stc --help`` stays fast.
@@ -7,7 +8,9 @@ later, ``sim``); it imports them lazily so that ``stc --help`` stays fast.
 from __future__ import annotations
 
 import argparse
+import contextlib
 import dataclasses
+import math
 import signal
 import sys
 import threading
@@ -16,7 +19,7 @@ from typing import Any
 
 from stc.app.outdir import locked, out_dir
 from stc.atomic import write_json_atomic
-from stc.errors import Interrupted, StcError
+from stc.errors import ConfigError, Interrupted, StcError
 
 
 def _out(path: str):
@@ -114,6 +117,7 @@ def cmd_run(args) -> int:
     labels = [cfg.resolver.label, *cfg.compare.closed_loop]
     print(metrics_table(metrics, labels))
     print(f"wrote {out / 'metrics.json'}, logs, plots and manifest.json")
+    print(f"one page of it all: stc report {out}  (a video: stc render {out})")
     if metrics.get("aborted"):
         print(f"run aborted: {metrics['aborted']}", file=sys.stderr)
         return 1
@@ -216,6 +220,43 @@ def cmd_export(args) -> int:
     return 0
 
 
+def cmd_report(args) -> int:
+    from stc.app.report import write_report
+
+    run_dir = Path(args.run_dir)
+    if not (run_dir / "manifest.json").is_file():
+        raise ConfigError("RUN_DIR", f"{args.run_dir!r} is not a `stc run` folder (no manifest)")
+    tol = args.tolerance
+    if tol is not None and not (math.isfinite(tol) and 0 <= tol <= 1):
+        raise ConfigError("--tolerance", f"must be a finite number in [0, 1], got {tol!r}")
+    if args.out is None:  # into the run folder: not while a command writes it
+        with locked(run_dir):
+            path = write_report(run_dir, None, tol)
+    else:
+        path = write_report(run_dir, Path(args.out), tol)
+    print(f"wrote {path}")
+    return 0
+
+
+def cmd_render(args) -> int:
+    from stc.app.progress import Progress
+    from stc.app.render import render_run
+
+    run_dir = Path(args.run_dir)
+    if not (run_dir / "manifest.json").is_file():
+        raise ConfigError("RUN_DIR", f"{args.run_dir!r} is not a `stc run` folder (no manifest)")
+    out = None if args.out is None else Path(args.out)
+    options = dict(label=args.label, fps=args.fps, width=args.width, height=args.height)
+    progress = Progress("render")
+    try:
+        with contextlib.nullcontext() if out is not None else locked(run_dir):  # into the folder
+            r = render_run(run_dir, out=out, camera=args.camera, progress=progress, **options)
+    finally:
+        progress.close()
+    print(f"wrote {r['path']}: {r['frames']} frames, {r['seconds']:.2f} s at {r['fps']:g} fps")
+    return 0
+
+
 def build_parser() -> argparse.ArgumentParser:
     from stc import __version__
 
@@ -286,6 +327,24 @@ def build_parser() -> argparse.ArgumentParser:
     )
     ex.add_argument("--out", default=None, help="folder for the files (default RUN_DIR/export)")
     ex.set_defaults(func=cmd_export)
+
+    rp = sub.add_parser("report", help="one self-contained HTML page of a `stc run` folder")
+    rp.add_argument("run_dir", help="a folder written by `stc run --out`")
+    rp.add_argument("--out", default=None, help="the HTML file (default RUN_DIR/report.html)")
+    rp.add_argument(
+        "--tolerance", type=float, default=None, help="replay pass mark (default equiv.tolerance)"
+    )
+    rp.set_defaults(func=cmd_report)
+
+    rn = sub.add_parser("render", help="an MP4 of a `stc run` from its tick log (offscreen GL)")
+    rn.add_argument("run_dir", help="a folder written by `stc run --out`")
+    rn.add_argument("--label", default=None, help="which run, e.g. cascade:daqp (default: main)")
+    rn.add_argument("--fps", type=float, default=30.0, help="frames per second of the video")
+    rn.add_argument("--width", type=int, default=640, help="pixels (even)")
+    rn.add_argument("--height", type=int, default=480, help="pixels (even)")
+    rn.add_argument("--camera", default=None, help="a camera of the model (default: a free view)")
+    rn.add_argument("--out", default=None, help="the MP4 file (default RUN_DIR/<label>.mp4)")
+    rn.set_defaults(func=cmd_render)
     return p
 
 
