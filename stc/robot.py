@@ -1,15 +1,19 @@
-"""Serial revolute arms from standard DH tables: kinematics with Pinocchio, a numpy reference.
+"""Serial arms with Pinocchio kinematics: from standard DH tables, URDF or MJCF; a numpy reference.
 
 Standard DH: ``T_i = Rz(q_i + offset_i) Tz(d_i) Tx(a_i) Rx(alpha_i)``. The tool pose is
 ``base T_1 ... T_n tool``. Orientation is roll-pitch-yaw ``R = Rx(roll) Ry(pitch) Rz(yaw)``
 (the convention of 000's pseudo-code: its rate matrix ``M`` is the one of this product), and the
 analytic Jacobian is ``J = T J_n`` with ``J_n`` the geometric Jacobian in the tool frame (000
-section 7 pseudo-code). The CasADi version of the same kinematics is in ``stc.robot_symbolic``.
+section 7 pseudo-code). The CasADi version of the same kinematics is in ``stc.robot_symbolic``;
+the URDF / MJCF loader (serial chain to a tip frame, limits read from the file) in
+``stc.robot_models``. Every frame of the model is reachable by name (``frame_pose``,
+``frame_jacobian``, ``analytic_jacobian``, ``frame_jdot_qd``).
 """
 
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
@@ -93,11 +97,13 @@ def _check_transform(field: str, T) -> np.ndarray:
     return T
 
 
-def _check_vector(name: str, field: str, value, n: int, joints: Sequence[str]) -> np.ndarray:
+def _check_vector(
+    name: str, field: str, value, n: int, joints: Sequence[str], allow_inf: bool = False
+) -> np.ndarray:
     arr = np.asarray(value, dtype=float)
     if arr.shape != (n,):
         raise RobotModelError(f"robot {name!r}: {field} must have shape ({n},), got {arr.shape}")
-    for i in np.flatnonzero(~np.isfinite(arr)):
+    for i in np.flatnonzero(np.isnan(arr) if allow_inf else ~np.isfinite(arr)):
         raise RobotModelError(f"robot {name!r}: {field} of {joints[i]} is {float(arr[i])!r}")
     arr.setflags(write=False)
     return arr
@@ -114,15 +120,20 @@ def _check_link(name: str, joint: str, link: LinkDynamics) -> None:
 
 
 _REFERENCE = {"world": pin.LOCAL_WORLD_ALIGNED, "tool": pin.LOCAL}
+_FRAME_REFERENCE = {"world": pin.LOCAL_WORLD_ALIGNED, "local": pin.LOCAL}
 
 
 class Robot:
-    """A serial revolute arm built from a standard DH table, with Pinocchio kinematics.
+    """A serial arm with Pinocchio kinematics: from a standard DH table (this constructor, also
+    :meth:`from_dh`), a URDF (:meth:`from_urdf`), an MJCF file (:meth:`from_mjcf`) or a Pinocchio
+    model (:meth:`from_pinocchio`).
 
-    Frames: ``"flange"`` is the last DH frame, ``"tool"`` is ``flange @ tool``. Jacobians have
-    rows ``[linear; angular]``. One Pinocchio ``Data`` is reused (``model`` and ``data`` are
-    public, for dynamics); each call recomputes the kinematics, which is cheaper in Pinocchio
-    than the Python-side check of a cache.
+    Frames: ``"flange"`` is the last DH frame (the ``tip`` frame of a model), ``"tool"`` is
+    ``flange @ tool``; every other frame of the Pinocchio model is reachable by its name
+    (``frames`` lists them; the DH model has one frame per joint, named after it). Jacobians
+    have rows ``[linear; angular]``. One Pinocchio ``Data`` is reused (``model`` and ``data``
+    are public, for dynamics); each call recomputes the kinematics, which is cheaper in
+    Pinocchio than the Python-side check of a cache.
 
     Args:
         name: robot name used in messages.
@@ -136,11 +147,16 @@ class Robot:
         postures: optional named postures (not checked against the limits).
         joint_names: defaults to ``joint1 ... jointn``.
 
+    Attributes (besides the arguments): ``n``; ``effort`` (N m or N, ``inf`` where none is
+    known: always for a DH table); ``frames``; ``dh`` and ``dynamics`` are None for a robot
+    built from a model; ``source`` the file it was read from (or None); ``limit_notes`` what the
+    loader did with absent or zero limits.
+
     Raises:
         RobotModelError: any inconsistent field, naming the joint and the values.
     """
 
-    FRAMES = ("tool", "flange")
+    FRAMES = ("tool", "flange")  # present on every robot; ``self.frames`` lists all
     JACOBIAN_FRAMES = ("world", "tool")
 
     def __init__(
@@ -158,7 +174,7 @@ class Robot:
         joint_names: Sequence[str] | None = None,
     ):
         self.name = str(name)
-        self.dh = tuple(dh)
+        self.dh: tuple[DHRow, ...] | None = tuple(dh)
         n = self.n = len(self.dh)
         if n == 0 or not all(isinstance(r, DHRow) for r in self.dh):
             raise RobotModelError(f"robot {self.name!r}: dh must be a non-empty list of DHRow")
@@ -169,9 +185,102 @@ class Robot:
         for jname, row in zip(names, self.dh, strict=True):
             if not all(math.isfinite(v) for v in (row.offset, row.d, row.a, row.alpha)):
                 raise RobotModelError(f"robot {self.name!r}: DH row of {jname} is {row}")
-        self.lower = _check_vector(self.name, "lower limit", lower, n, names)
-        self.upper = _check_vector(self.name, "upper limit", upper, n, names)
-        self.velocity = _check_vector(self.name, "velocity limit", velocity, n, names)
+        self._set_limits(lower, upper, velocity, np.full(n, np.inf), q_home, allow_inf=False)
+        self.tool = _check_transform(f"robot {self.name!r}: tool", tool)
+        self.base = _check_transform(f"robot {self.name!r}: base", base)
+        self.dynamics = None if dynamics is None else tuple(dynamics)
+        if self.dynamics is not None:
+            if len(self.dynamics) != n:
+                raise RobotModelError(f"robot {self.name!r}: {len(self.dynamics)} links for {n}")
+            for jname, link in zip(names, self.dynamics, strict=True):
+                _check_link(self.name, jname, link)
+        self._set_postures(postures)
+        self.source: str | None = None
+        self.limit_notes: tuple[str, ...] = ()
+        self._attach(self._build_model())
+
+    @classmethod
+    def from_dh(cls, name: str, dh: Sequence[DHRow], lower, upper, velocity, q_home, **kw) -> Robot:
+        """The DH constructor under a name of its own (same arguments as ``Robot(...)``)."""
+        return cls(name, dh, lower, upper, velocity, q_home, **kw)
+
+    @classmethod
+    def from_urdf(cls, path: str | os.PathLike, tip: str, base=None, **kw) -> Robot:
+        """The serial chain from the URDF root (or ``base``) to the frame ``tip`` of a URDF.
+
+        Joints off that chain are locked at their neutral value (0) with
+        ``pin.buildReducedModel``; limits are read from ``<limit>`` (``stc.robot_models``
+        says what absent, zero and infinite values do). ``base``: a 4x4 world -> URDF-root
+        transform, or the name of a frame on the chain, which then becomes the world frame
+        (joints above it are locked too). Other keywords: ``tool``, ``q_home``, ``postures``,
+        ``name`` (see :meth:`from_pinocchio`).
+        """
+        from stc.robot_models import load_model
+
+        return cls.from_pinocchio(load_model(path, "urdf"), tip, base=base, source=path, **kw)
+
+    @classmethod
+    def from_mjcf(cls, path: str | os.PathLike, tip: str, base=None, **kw) -> Robot:
+        """As :meth:`from_urdf` for a MuJoCo MJCF file (Pinocchio's ``buildModelFromMJCF``);
+        ``tip`` may be a body, a joint or a site. MJCF has no velocity limits (``inf``)."""
+        from stc.robot_models import load_model
+
+        return cls.from_pinocchio(load_model(path, "mjcf"), tip, base=base, source=path, **kw)
+
+    @classmethod
+    def from_pinocchio(
+        cls,
+        model: pin.Model,
+        tip: str,
+        base=None,
+        tool=None,
+        q_home=None,
+        postures: Mapping | None = None,
+        name: str | None = None,
+        source: str | os.PathLike | None = None,
+    ) -> Robot:
+        """A robot from the serial chain of ``model`` that carries the frame ``tip`` (a copy;
+        ``model`` is not changed). Revolute (also continuous: a single angle, unlimited) and
+        prismatic joints; ``q_home`` defaults to the middle of each finite range (0, clipped
+        into the range, where a side is unlimited)."""
+        from stc.robot_models import model_limits, serial_chain
+
+        chain = serial_chain(model, tip, base, source)
+        self = cls.__new__(cls)
+        self.name = str(name or chain.model.name or "robot")
+        self.dh, self.dynamics = None, None
+        self.n = chain.model.nq
+        self.joint_names = tuple(chain.model.names[1:])
+        lower, upper, velocity, effort, notes = model_limits(chain.model, source)
+        if q_home is None:
+            finite = np.isfinite(lower) & np.isfinite(upper)
+            mid = 0.5 * (np.where(finite, lower, 0.0) + np.where(finite, upper, 0.0))
+            q_home = np.clip(mid, lower, upper)
+        self._set_limits(lower, upper, velocity, effort, q_home, allow_inf=True)
+        self.tool = _check_transform(f"robot {self.name!r}: tool", tool)
+        self.base = chain.base
+        self._set_postures(postures)
+        self.source, self.limit_notes = (None if source is None else str(source)), notes
+        m = chain.model
+        m.lowerPositionLimit, m.upperPositionLimit = self.lower.copy(), self.upper.copy()
+        m.velocityLimit, m.effortLimit = self.velocity.copy(), self.effort.copy()
+        tip_frame = m.frames[chain.tip]
+        M = tip_frame.placement
+        parent = tip_frame.parentJoint
+        m.addFrame(pin.Frame("flange", parent, chain.tip, M, pin.FrameType.OP_FRAME), False)
+        flange_id = m.nframes - 1
+        tool_M = M * pin.SE3(self.tool)
+        m.addFrame(pin.Frame("tool", parent, flange_id, tool_M, pin.FrameType.OP_FRAME), False)
+        self._attach(m)
+        return self
+
+    def _set_limits(self, lower, upper, velocity, effort, q_home, allow_inf: bool) -> None:
+        """Limits and home, checked; a model's limits may be infinite (none), a table's not."""
+        n, names, inf = self.n, self.joint_names, allow_inf
+        self.lower = _check_vector(self.name, "lower limit", lower, n, names, inf)
+        self.upper = _check_vector(self.name, "upper limit", upper, n, names, inf)
+        self.velocity = _check_vector(self.name, "velocity limit", velocity, n, names, inf)
+        self.effort = _check_vector(self.name, "effort limit", effort, n, names, True)
         for i, jname in enumerate(names):
             if not self.lower[i] < self.upper[i]:
                 raise RobotModelError(
@@ -189,30 +298,21 @@ class Robot:
                 f"robot {self.name!r}: q_home of {names[i]} = {float(self.q_home[i])!r} is outside "
                 f"[{float(self.lower[i])!r}, {float(self.upper[i])!r}]"
             )
-        self.tool = _check_transform(f"robot {self.name!r}: tool", tool)
-        self.base = _check_transform(f"robot {self.name!r}: base", base)
-        self.dynamics = None if dynamics is None else tuple(dynamics)
-        if self.dynamics is not None:
-            if len(self.dynamics) != n:
-                raise RobotModelError(f"robot {self.name!r}: {len(self.dynamics)} links for {n}")
-            for jname, link in zip(names, self.dynamics, strict=True):
-                _check_link(self.name, jname, link)
+
+    def _set_postures(self, postures: Mapping | None) -> None:
         self.postures = {
-            str(k): _check_vector(self.name, f"posture {k!r}", v, n, names)
+            str(k): _check_vector(self.name, f"posture {k!r}", v, self.n, self.joint_names)
             for k, v in (postures or {}).items()
         }
-        self.model = self._build_model()
-        self.data = self.model.createData()
-        self._fid = {f: self.model.getFrameId(f) for f in self.FRAMES}
-        self._symbolic = None
 
     def _build_model(self) -> pin.Model:
         """Chain of RZ joints, joint i placed at the constant part of DH row i-1."""
         model = pin.Model()
         model.name = self.name
         parent, placement = 0, pin.SE3(self.base)
-        for i, (jname, row) in enumerate(zip(self.joint_names, self.dh, strict=True)):
+        for i, (jname, row) in enumerate(zip(self.joint_names, self.dh or (), strict=True)):
             parent = model.addJoint(parent, pin.JointModelRZ(), placement, jname)
+            model.addJointFrame(parent)  # the joint's frame by its name, for frame_pose & co.
             const = pin.SE3(row.transform(0.0))  # Rz(q) Rz(offset) Tz(d) Tx(a) Rx(alpha)
             if self.dynamics is not None:
                 link = self.dynamics[i]
@@ -227,6 +327,19 @@ class Robot:
         for fname, M in (("flange", placement), ("tool", placement * pin.SE3(self.tool))):
             model.addFrame(pin.Frame(fname, parent, M, pin.FrameType.OP_FRAME))
         return model
+
+    def _attach(self, model: pin.Model) -> None:
+        """Keep the model; frame ids by name, the last "tool" and "flange" (the robot's own,
+        added last) shadowing any model frame of that name."""
+        self.model, self.data = model, model.createData()
+        ids: dict[str, int] = {}
+        for i, frame in enumerate(model.frames):
+            if frame.name in self.FRAMES or frame.name not in ids:
+                ids[frame.name] = i
+        self._fid = {f: ids[f] for f in self.FRAMES} | ids
+        self.frames = tuple(self._fid)
+        self._tool_id = self._fid["tool"]
+        self._symbolic: dict = {}
 
     def _forward(self, q) -> None:
         """Validate ``q`` and run kinematics and joint Jacobians (under 1 us in Pinocchio)."""
@@ -248,56 +361,106 @@ class Robot:
             raise RobotModelError(f"unknown frame {frame!r}; valid frames: {', '.join(valid)}")
         return frame
 
+    def frame_id(self, frame: str) -> int:
+        """Pinocchio frame index of ``frame``; ``RobotModelError`` listing the valid names."""
+        fid = self._fid.get(frame) if isinstance(frame, str) else None
+        if fid is None:
+            raise RobotModelError(
+                f"robot {self.name!r}: unknown frame {frame!r}; valid frames: "
+                f"{', '.join(self.frames)}"
+            )
+        return fid
+
     def fk(self, q, frame: str = "tool") -> np.ndarray:
-        """Pose (4x4) of ``frame`` ("tool" or "flange") in the base (world) frame."""
-        fid = self._fid[self._check_frame(frame, self.FRAMES)]
+        """Pose (4x4) of ``frame`` (any name in ``frames``) in the base (world) frame."""
+        fid = self.frame_id(frame)
         self._forward(q)
         return self.data.oMf[fid].homogeneous
 
-    def position(self, q) -> np.ndarray:
-        """Tool-tip position in the base frame, ``(3,)``."""
-        self._forward(q)
-        return self.data.oMf[self._fid["tool"]].translation.copy()
+    def frame_pose(self, q, frame: str) -> np.ndarray:
+        """Pose (4x4) of the frame ``frame`` in the world frame (= :meth:`fk`)."""
+        return self.fk(q, frame)
 
-    def _rpy(self) -> np.ndarray:
+    def position(self, q, frame: str = "tool") -> np.ndarray:
+        """Origin of ``frame`` (default the tool tip) in the base frame, ``(3,)``."""
+        fid = self.frame_id(frame)
+        self._forward(q)
+        return self.data.oMf[fid].translation.copy()
+
+    def _rpy(self, fid: int) -> np.ndarray:
         # Python floats: arithmetic on numpy scalars costs several times more, same IEEE results
-        quat = pin.Quaternion(self.data.oMf[self._fid["tool"]].rotation).coeffs()
+        quat = pin.Quaternion(self.data.oMf[fid].rotation).coeffs()
         return rpy_from_quat(*quat.tolist())
 
-    def rpy(self, q) -> np.ndarray:
-        """Roll-pitch-yaw of the tool, via its quaternion as in 000's pseudo-code."""
+    def rpy(self, q, frame: str = "tool") -> np.ndarray:
+        """Roll-pitch-yaw of ``frame`` (default the tool), via its quaternion as in 000."""
+        fid = self.frame_id(frame)
         self._forward(q)
-        return self._rpy()
+        return self._rpy(fid)
 
-    def pose(self, q) -> np.ndarray:
-        """``p = [x, y, z, roll, pitch, yaw]`` of the tool (000's pose vector)."""
+    def pose(self, q, frame: str = "tool") -> np.ndarray:
+        """``p = [x, y, z, roll, pitch, yaw]`` of ``frame`` (000's pose vector of the tool)."""
+        fid = self.frame_id(frame)
         self._forward(q)
-        return np.concatenate([self.data.oMf[self._fid["tool"]].translation, self._rpy()])
+        return np.concatenate([self.data.oMf[fid].translation, self._rpy(fid)])
 
     def jacobian(self, q, frame: str = "world") -> np.ndarray:
         """Geometric Jacobian ``(6, n)`` of the tool point, rows ``[linear; angular]``.
 
         ``"world"``: base-aligned axes at the tool point (LOCAL_WORLD_ALIGNED); ``"tool"``:
-        tool-frame axes (LOCAL), the ``J_n`` of 000.
+        tool-frame axes (LOCAL), the ``J_n`` of 000. Other frames: :meth:`frame_jacobian`.
         """
         ref = _REFERENCE[self._check_frame(frame, self.JACOBIAN_FRAMES)]
         self._forward(q)
-        return pin.getFrameJacobian(self.model, self.data, self._fid["tool"], ref)
+        return pin.getFrameJacobian(self.model, self.data, self._tool_id, ref)
 
-    def analytic_jacobian(self, q) -> np.ndarray:
-        """``J = T J_n`` (000 pseudo-code): d[x y z roll pitch yaw]/dt = J qd.
+    def frame_jacobian(self, q, frame: str, reference: str = "world") -> np.ndarray:
+        """Geometric Jacobian ``(6, n)`` of ``frame``, rows ``[linear; angular]``.
 
-        ``T = diag(I, M^-1) diag(R, R)`` with ``J_n`` the tool-frame Jacobian; ``M`` is
+        ``reference="world"``: world-aligned axes at the frame origin (LOCAL_WORLD_ALIGNED);
+        ``"local"``: the frame's own axes (LOCAL). Columns of joints after the frame are 0.
+        """
+        ref = _FRAME_REFERENCE.get(reference) if isinstance(reference, str) else None
+        if ref is None:
+            raise RobotModelError(
+                f"unknown Jacobian reference {reference!r}; valid: {', '.join(_FRAME_REFERENCE)}"
+            )
+        fid = self.frame_id(frame)
+        self._forward(q)
+        return pin.getFrameJacobian(self.model, self.data, fid, ref)
+
+    def frame_jdot_qd(self, q, qd, frame: str) -> np.ndarray:
+        """``Jdot qd`` ``(6,)`` of the world-aligned Jacobian of ``frame`` (exact, not a
+        difference): Pinocchio's classical acceleration of the frame with ``qdd = 0``, so that
+        ``d/dt (J qd) = J qdd + frame_jdot_qd(q, qd)`` (linear rows: the classical acceleration
+        of the frame origin; angular rows: the angular acceleration, world axes)."""
+        fid = self.frame_id(frame)
+        q = as_finite("q", q, shape=(self.n,))
+        qd = as_finite("qd", qd, shape=(self.n,))
+        pin.forwardKinematics(self.model, self.data, q, qd, np.zeros(self.n))
+        acc = pin.getFrameClassicalAcceleration(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
+        return acc.vector.copy()
+
+    def analytic_jacobian(self, q, frame: str = "tool") -> np.ndarray:
+        """``J = T J_n`` (000 pseudo-code): d[x y z roll pitch yaw]/dt = J qd, of ``frame``.
+
+        ``T = diag(I, M^-1) diag(R, R)`` with ``J_n`` the frame's local Jacobian; ``M`` is
         singular at pitch = +-pi/2 (gimbal lock), where the angular rows become non-finite.
         """
-        return self.tool_state(q)[1]
+        return self._state(q, self.frame_id(frame))[1]
 
     def tool_state(self, q) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(J_n, J, p)`` from one kinematics pass: the tool-frame Jacobian (:meth:`jacobian`
         with ``"tool"``), the analytic Jacobian (:meth:`analytic_jacobian`) and the pose
         (:meth:`pose`), equal to theirs; a control tick needs all three."""
+        return self._state(q, self._tool_id)
+
+    def frame_state(self, q, frame: str) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """:meth:`tool_state` of any frame: ``(local Jacobian, analytic Jacobian, pose)``."""
+        return self._state(q, self.frame_id(frame))
+
+    def _state(self, q, fid: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         self._forward(q)
-        fid = self._fid["tool"]
         Jn = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL)
         oMf = self.data.oMf[fid]
         J, pose = np.empty((6, self.n)), np.empty(6)
@@ -306,23 +469,28 @@ class Robot:
         return Jn, J, pose
 
     def joint_origins(self, q) -> np.ndarray:
-        """Origins of DH frames 0..n (base, each joint axis, flange), ``(n + 1, 3)``."""
+        """Origins of DH frames 0..n (base, each joint axis, flange), ``(n + 1, 3)``; for a
+        model, the origins of its joint frames and of the flange."""
         self._forward(q)
         pts = [self.data.oMi[j].translation for j in range(1, self.n + 1)]
         return np.array([*pts, self.data.oMf[self._fid["flange"]].translation])
 
     def random_configuration(self, rng: np.random.Generator, margin: float = 0.0) -> np.ndarray:
-        """Uniform sample inside the limits shrunk by ``margin`` (a fraction of each range)."""
-        span = self.upper - self.lower
-        return rng.uniform(self.lower + margin * span, self.upper - margin * span)
+        """Uniform sample inside the limits shrunk by ``margin`` (a fraction of each range);
+        an unlimited side (a model's continuous joint) is replaced by -pi or pi."""
+        lower = np.where(np.isfinite(self.lower), self.lower, -math.pi)
+        upper = np.where(np.isfinite(self.upper), self.upper, math.pi)
+        span = upper - lower
+        return rng.uniform(lower + margin * span, upper - margin * span)
 
-    def symbolic(self):
-        """CasADi functions of the same kinematics (built once, then cached)."""
-        if self._symbolic is None:
+    def symbolic(self, frame: str = "tool"):
+        """CasADi functions of the kinematics of ``frame`` (built once per frame, cached)."""
+        if frame not in self._symbolic:
             from stc.robot_symbolic import build_symbolic
 
-            self._symbolic = build_symbolic(self)
-        return self._symbolic
+            self.frame_id(frame)
+            self._symbolic[frame] = build_symbolic(self, frame)
+        return self._symbolic[frame]
 
     def __repr__(self) -> str:
         return f"Robot({self.name!r}, n={self.n})"

@@ -234,7 +234,7 @@ def test_bad_limits_raise_naming_joint_and_values():
 
 def test_unknown_names_list_the_valid_ones():
     with pytest.raises(RobotModelError, match="sawyer, kr6, puma560"):
-        get_robot("ur5")
+        get_robot("ur42")  # "ur5" is a robot since example-robot-data models (issue #16)
     r = get_robot("sawyer")
     with pytest.raises(RobotModelError, match="tool, flange"):
         r.fk(r.q_home, frame="elbow")
