@@ -138,12 +138,17 @@ def serial_chain(model: pin.Model, tip: str, base=None, source=None) -> Chain:
         pin.framesForwardKinematics(reduced, data, pin.neutral(reduced))
         B = data.oMf[reduced.getFrameId(base_name)].inverse()
     else:
-        try:
-            B = pin.SE3(np.eye(4) if base is None else np.asarray(base, dtype=float))
-        except (TypeError, ValueError, RuntimeError) as exc:
-            raise RobotModelError(f"base{where}: expected a frame name or a 4x4 transform") from exc
-        if not np.allclose(B.rotation.T @ B.rotation, np.eye(3), atol=1e-9):
-            raise RobotModelError(f"base{where}: expected a rigid 4x4 transform, got {base!r}")
+        T = np.eye(4) if base is None else np.asarray(base, dtype=float)
+        R = T[:3, :3] if T.shape == (4, 4) else np.zeros((3, 3))
+        if (
+            T.shape != (4, 4)
+            or not np.isfinite(T).all()
+            or not np.allclose(T[-1], [0, 0, 0, 1])
+            or not np.allclose(R.T @ R, np.eye(3), atol=1e-9)
+            or np.linalg.det(R) < 0
+        ):
+            raise RobotModelError(f"base{where}: expected a frame name or a rigid 4x4 transform")
+        B = pin.SE3(T)
     for j in range(1, reduced.njoints):
         if reduced.parents[j] == 0:
             reduced.jointPlacements[j] = B * reduced.jointPlacements[j]

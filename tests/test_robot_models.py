@@ -376,6 +376,9 @@ def test_errors_name_frame_and_file(robots, model_dir, tmp_path):
         get_robot("arm")
     with pytest.raises(RobotModelError, match="base frame 'slider' is not on the chain"):
         Robot.from_mjcf(path, tip="link2", base="slider")
+    for base in (np.eye(3), np.diag([1.0, 1.0, -1.0, 1.0])):  # not 4x4, a reflection
+        with pytest.raises(RobotModelError, match="rigid 4x4 transform"):
+            Robot.from_mjcf(path, tip="tip", base=base)
 
 
 def test_base_transform_and_base_frame(model_dir):

@@ -85,7 +85,7 @@ def test_05_unknown_or_missing_backend_lists_what_is_available(monkeypatch):
 
 def test_06_unknown_robot_and_frame_list_valid_names():
     with pytest.raises(RobotModelError, match="valid robots: sawyer, kr6, puma560"):
-        get_robot("ur5")
+        get_robot("ur42")  # "ur5" is a robot since example-robot-data models (issue #16)
     robot = get_robot("kr6")
     with pytest.raises(RobotModelError, match="tool.*flange"):
         robot.fk(robot.q_home, frame="elbow")
