@@ -109,9 +109,10 @@ def export_logs(
     written = []
     for stem, (runlog, timing) in logs.items():
         header, records = load(runlog)
-        timing_log = load(timing) if timing is not None else None
         tables = [(stem, to_table(header, records, runlog.name))]
-        if timing_log is not None:
+        timing_log = None
+        if timing is not None:
+            timing_log = load(timing)
             tables.append((f"{stem}.timing", to_table(*timing_log, timing.name)))
         for fmt in formats:
             if fmt == "mcap":
