@@ -25,6 +25,7 @@ from stc import __version__
 from stc.app.build import build_closed_loop, preflight, replay_backends
 from stc.app.outdir import check_free_space, min_free_mb
 from stc.app.plots import MIN_FIGURE_TICKS, run_plots
+from stc.app.qpbench import record as hierarchy_record
 from stc.app.run_folder import (
     cached_replay,
     cached_run,
@@ -73,6 +74,11 @@ def run_one(cfg: Config, rcfg: ResolverConfig, out: Path, record: bool, progress
             )
         except (RunAborted, SimulationDiverged) as exc:
             aborted, result = f"{type(exc).__name__}: {exc}", None
+    if record:  # every tick's hierarchy, for `stc qpbench` (the replay below uses the memory)
+        path = out / f"{stem}{hierarchy_record.SUFFIX}"
+        hierarchy_record.save(
+            path, resolver.ticks, hierarchy_record.record_meta(cfg, rcfg, plant_cfg.Ts)
+        )
     _, records = read_log(log_path)
     metrics = generic_metrics(records, read_log(timing_path)[1])
     if hasattr(controller, "metrics") and len(records) >= MIN_FIGURE_TICKS:
@@ -83,6 +89,8 @@ def run_one(cfg: Config, rcfg: ResolverConfig, out: Path, record: bool, progress
     metrics["aborted"] = aborted
     metrics.update({f"safety_{k}": v for k, v in safety.events.items()})
     metrics["log"] = log_path.name
+    if record:
+        metrics["hierarchies"] = path.name
     metrics["rerun"] = any(p is not None for p in aside)
     metrics["config_hash"] = config_hash(cfg)
     metrics["stc"] = __version__
