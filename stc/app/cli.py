@@ -131,6 +131,27 @@ def cmd_bench(args) -> int:
     return 0
 
 
+def cmd_qpbench(args) -> int:
+    from solvers.equivalence import stderr_progress
+    from stc.app.qpbench import export_qpbenchmark
+
+    with _out(args.out) as out:
+        s = export_qpbenchmark(
+            Path(args.run_dir),
+            out,
+            backend=args.backend,
+            form=args.form,
+            qp_native=True if args.native else None,
+            progress=stderr_progress("qpbench"),
+        )
+    print(
+        f"{s['qps_posed']} QPs over {s['ticks']} ticks, {s['problems']} distinct "
+        f"({s['duplicates']} duplicates); per level {s['problems_per_level']}"
+    )
+    print(f"wrote {out / 'problems'}, {out / s['module']}; run: python {out / s['module']} run")
+    return 0
+
+
 def cmd_design(args) -> int:
     from stc.design import check_000, check_002, design_000
 
@@ -230,6 +251,14 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--quick", action="store_true", help="fewer backends and calls (< 2 min)")
     bn.add_argument("--out", default="out", help="folder for bench.json and bench.png")
     bn.set_defaults(func=cmd_bench)
+
+    qb = sub.add_parser("qpbench", help="a run's level QPs as a qpbenchmark test set")
+    qb.add_argument("run_dir", help="a run folder of `stc run` (its <label>.hierarchies.npz)")
+    qb.add_argument("--out", default="out", help="folder for problems/ and the test-set module")
+    qb.add_argument("--backend", default=None, help="backend answering the cascade (daqp)")
+    qb.add_argument("--form", choices=("reduced", "frozen"), default=None, help="cascade form")
+    qb.add_argument("--native", action="store_true", help="the QP-native variant's QPs")
+    qb.set_defaults(func=cmd_qpbench)
 
     d = sub.add_parser("design", help="gains from 000 section 6 / 002 section 4.2 guidelines")
     d.add_argument("--Ts", type=float, required=True, help="control period, s")
