@@ -120,6 +120,14 @@ def test_identical_qps_are_written_once(run_dir, tmp_path):
     assert first["name"] == "t00000_l1" and first["duplicates"] == ["t00001_l1", "t00002_l1"]
 
 
+def test_a_stride_over_ticks(run_dir, tmp_path):
+    summary = export_qpbenchmark(run_dir, tmp_path / "stride", every=5, module="stc_stride")
+    assert summary["ticks_posed"] == 3 and summary["qps_posed"] == 9  # ticks 0, 5, 10
+    assert (tmp_path / "stride" / "stc_stride.py").is_file()
+    names = sorted(p.stem for p in (tmp_path / "stride" / "problems").glob("*.npz"))
+    assert names[:3] == ["t00000_l1", "t00000_l2", "t00000_l3"] and names[-1] == "t00010_l3"
+
+
 def test_the_native_variant_and_a_folder_without_a_recording(run_dir, tmp_path):
     summary = export_qpbenchmark(run_dir, tmp_path / "native", qp_native=True)
     assert summary["cascade"]["qp_native"] and summary["problems"] >= 15

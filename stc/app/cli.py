@@ -142,11 +142,14 @@ def cmd_qpbench(args) -> int:
             backend=args.backend,
             form=args.form,
             qp_native=True if args.native else None,
+            every=args.every,
+            module=args.module,
             progress=stderr_progress("qpbench"),
         )
     print(
-        f"{s['qps_posed']} QPs over {s['ticks']} ticks, {s['problems']} distinct "
-        f"({s['duplicates']} duplicates); per level {s['problems_per_level']}"
+        f"{s['qps_posed']} QPs over {s['ticks_posed']} of {s['ticks']} ticks, "
+        f"{s['problems']} distinct ({s['duplicates']} duplicates); "
+        f"per level {s['problems_per_level']}"
     )
     print(f"wrote {out / 'problems'}, {out / s['module']}; run: python {out / s['module']} run")
     return 0
@@ -258,6 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
     qb.add_argument("--backend", default=None, help="backend answering the cascade (daqp)")
     qb.add_argument("--form", choices=("reduced", "frozen"), default=None, help="cascade form")
     qb.add_argument("--native", action="store_true", help="the QP-native variant's QPs")
+    qb.add_argument("--every", type=int, default=1, help="only every k-th tick's QPs (1)")
+    qb.add_argument("--module", default=None, help="test-set module name (stc_<scenario>)")
     qb.set_defaults(func=cmd_qpbench)
 
     d = sub.add_parser("design", help="gains from 000 section 6 / 002 section 4.2 guidelines")

@@ -105,13 +105,15 @@ def export_qpbenchmark(
     form: str | None = None,
     qp_native: bool | None = None,
     module: str | None = None,
+    every: int = 1,
     progress=None,
 ) -> dict:
     """Write the run's level QPs and a qpbenchmark test set under ``out``; return the summary.
 
     ``backend``, ``form`` and ``qp_native`` default to the run's own resolver (a pinv run: the
-    reduced equality cascade on :data:`DEFAULT_BACKEND`). ``progress(done, total)`` is called
-    as the ticks go.
+    reduced equality cascade on :data:`DEFAULT_BACKEND`). ``every``: pose the QPs of every
+    ``every``-th tick only (a level's QP depends on its own tick alone, so a stride keeps a long
+    run's set small without changing one QP). ``progress(done, total)`` is called as it goes.
     """
     qpsolvers = _qpsolvers()
     t0 = time.perf_counter()
@@ -125,6 +127,8 @@ def export_qpbenchmark(
     form = form or meta["form"]
     qp_native = bool(meta["qp_native"] if qp_native is None else qp_native)
     module = module or module_name(meta["scenario"])
+    if not (isinstance(every, int) and every >= 1):
+        raise InputValueError(f"every must be an integer >= 1, got {every!r}")
     if not module.isidentifier():
         raise InputValueError(f"test-set module name {module!r} is not a Python identifier")
     problems_dir = out / "problems"
@@ -146,6 +150,10 @@ def export_qpbenchmark(
     agree, failed, unmapped = [], 0, 0
     per_tick: list[tuple[int, list[int]]] = []
     for i, h in enumerate(hierarchies):
+        if progress is not None:
+            progress(i + 1, len(hierarchies))
+        if i % every:
+            continue
         capture.start_tick(i)
         before = len(capture.captured)
         sol = resolver.solve(h)
@@ -159,8 +167,6 @@ def export_qpbenchmark(
         elif found[i] and not qp_native:
             scale = max(1.0, float(np.abs(x_rec[i]).max()))
             agree.append(float(np.abs(sol.x - x_rec[i]).max()) / scale)
-        if progress is not None:
-            progress(i + 1, len(hierarchies))
 
     levels = {i: lv for i, lv in per_tick}
     first: dict[bytes, dict] = {}
@@ -211,6 +217,8 @@ def export_qpbenchmark(
         "run_resolver": meta["resolver"],
         "Ts": meta["Ts"],
         "ticks": len(hierarchies),
+        "every": every,
+        "ticks_posed": len(per_tick),
         "cascade": {"backend": backend, **options},
         "qps_posed": len(capture.captured),
         "problems": len(entries),
@@ -235,7 +243,8 @@ def _test_set_source(module: str, s: dict) -> str:
     title = f"stc control-tick QPs: {s['scenario']} ({variant})"
     description = (
         f"Every level QP a task-priority cascade ({variant}, rtol {c['rtol']:g}, equilibrated "
-        f"to order 1) posed to its backend over {s['ticks']} control ticks (Ts = {s['Ts']:g} s) "
+        f"to order 1) posed to its backend at {s['ticks_posed']} of the {s['ticks']} control ticks "
+        f"(every {s['every']}, Ts = {s['Ts']:g} s) "
         f"of the stc '{s['scenario']}' scenario, closed loop in MuJoCo (run resolver "
         f"{s['run_resolver']}): {s['qps_posed']} QPs, {s['problems']} distinct ones (bitwise "
         f"duplicates written once). Made by stc {s['stc']} `stc qpbench`."
@@ -267,7 +276,7 @@ HERE = os.path.dirname(os.path.abspath(__file__))
 
 
 class {cls}(qpbenchmark.TestSet):
-    """Control-tick QPs of a task-priority cascade (dense, small, equality-constrained)."""
+    """Control-tick QPs of a task-priority cascade: small and dense, one per level and tick."""
 
     @property
     def description(self) -> str:
