@@ -1,4 +1,4 @@
-"""`stc qpbench`: a real run's level QPs, as qpsolvers problems and a qpbenchmark test set."""
+"""`stc export --format qpbenchmark`: a real run's level QPs as qpsolvers problems, a test set."""
 
 import json
 import shutil
@@ -135,3 +135,16 @@ def test_the_native_variant_and_a_folder_without_a_recording(run_dir, tmp_path):
     assert p.A is None and not np.array_equal(p.P, np.eye(7))  # least squares, no equality
     with pytest.raises(InputValueError, match="hierarchies.npz"):
         export_qpbenchmark(tmp_path / "native", tmp_path / "again")
+
+
+def test_stc_export_format_qpbenchmark_writes_the_test_set(run_dir, tmp_path, capsys):
+    """The CLI route: `stc export RUN_DIR --format qpbenchmark` (beside the table formats)."""
+    from stc.app.cli import main
+
+    out = tmp_path / "exp"
+    code = main(["export", str(run_dir), "--format", "qpbenchmark", "--format", "parquet",
+                 "--every", "2", "--out", str(out)])  # fmt: skip
+    assert code == 0, capsys.readouterr().err
+    assert list((out / "qpbenchmark" / "problems").glob("*.npz"))
+    assert list((out / "qpbenchmark").glob("stc_*.py"))
+    assert list(out.glob("*.parquet"))

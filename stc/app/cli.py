@@ -149,30 +149,6 @@ def cmd_bench(args) -> int:
     return 0
 
 
-def cmd_qpbench(args) -> int:
-    from solvers.equivalence import stderr_progress
-    from stc.app.qpbench import export_qpbenchmark
-
-    with _out(args.out) as out:
-        s = export_qpbenchmark(
-            Path(args.run_dir),
-            out,
-            backend=args.backend,
-            form=args.form,
-            qp_native=True if args.native else None,
-            every=args.every,
-            module=args.module,
-            progress=stderr_progress("qpbench"),
-        )
-    print(
-        f"{s['qps_posed']} QPs over {s['ticks_posed']} of {s['ticks']} ticks, "
-        f"{s['problems']} distinct ({s['duplicates']} duplicates); "
-        f"per level {s['problems_per_level']}"
-    )
-    print(f"wrote {out / 'problems'}, {out / s['module']}; run: python {out / s['module']} run")
-    return 0
-
-
 def cmd_design(args) -> int:
     from stc.design import check_000, check_002, design_000
 
@@ -236,12 +212,42 @@ def cmd_sweep(args) -> int:
 def cmd_export(args) -> int:
     from stc.app.export import check, default_out, export_run
 
-    check(args.run_dir, args.format)  # typed errors before --out is made
+    _, formats = check(args.run_dir, args.format)  # typed errors before --out is made
+    tables = [f for f in formats if f != "qpbenchmark"]
     with _out(args.out or str(default_out(args.run_dir))) as out:
-        written = export_run(args.run_dir, out, args.format)
-    for path in written:
-        print(f"wrote {path}")
+        written = export_run(args.run_dir, out, tables) if tables else []
+        for path in written:
+            print(f"wrote {path}")
+        if "qpbenchmark" in formats:
+            _export_qpbenchmark(args, out / "qpbenchmark")
     return 0
+
+
+def _export_qpbenchmark(args, out: Path) -> None:
+    """The run's level QPs, as the cascade poses them, as a qpbenchmark test set in ``out``."""
+    from stc.app.progress import Progress
+    from stc.app.qpbench import export_qpbenchmark
+
+    bar = Progress("qpbenchmark")
+    try:
+        s = export_qpbenchmark(
+            Path(args.run_dir),
+            out,
+            backend=args.backend,
+            form=args.form,
+            qp_native=True if args.native else None,
+            every=args.every,
+            module=args.module,
+            progress=bar,
+        )
+    finally:
+        bar.close()
+    print(
+        f"{s['qps_posed']} QPs over {s['ticks_posed']} of {s['ticks']} ticks, "
+        f"{s['problems']} distinct ({s['duplicates']} duplicates); "
+        f"per level {s['problems_per_level']}"
+    )
+    print(f"wrote {out / 'problems'}, {out / s['module']}; run: python {out / s['module']} run")
 
 
 def cmd_report(args) -> int:
@@ -324,16 +330,6 @@ def build_parser() -> argparse.ArgumentParser:
     bn.add_argument("--out", default="out", help="folder for bench.json and bench.png")
     bn.set_defaults(func=cmd_bench)
 
-    qb = sub.add_parser("qpbench", help="a run's level QPs as a qpbenchmark test set")
-    qb.add_argument("run_dir", help="a run folder of `stc run` (its <label>.hierarchies.npz)")
-    qb.add_argument("--out", default="out", help="folder for problems/ and the test-set module")
-    qb.add_argument("--backend", default=None, help="backend answering the cascade (daqp)")
-    qb.add_argument("--form", choices=("reduced", "frozen"), default=None, help="cascade form")
-    qb.add_argument("--native", action="store_true", help="the QP-native variant's QPs")
-    qb.add_argument("--every", type=int, default=1, help="only every k-th tick's QPs (1)")
-    qb.add_argument("--module", default=None, help="test-set module name (stc_<scenario>)")
-    qb.set_defaults(func=cmd_qpbench)
-
     d = sub.add_parser("design", help="gains from 000 section 6 / 002 section 4.2 guidelines")
     d.add_argument("--Ts", type=float, required=True, help="control period, s")
     d.add_argument("--filter-hz", type=float, default=73.0, help="sensor filter bandwidth")
@@ -357,9 +353,15 @@ def build_parser() -> argparse.ArgumentParser:
     ex = sub.add_parser("export", help="a run folder's logs as Parquet, CSV or MCAP (Foxglove)")
     ex.add_argument("run_dir", help="a run folder of 'stc run' (its *.runlog.jsonl)")
     ex.add_argument(
-        "--format", action="append", required=True, help="parquet, csv or mcap (repeatable)"
+        "--format", action="append", required=True, help="parquet, csv, mcap, qpbenchmark (repeat)"
     )
     ex.add_argument("--out", default=None, help="folder for the files (default RUN_DIR/export)")
+    q = ex.add_argument_group("qpbenchmark", "the run's level QPs as a qpbenchmark test set")
+    q.add_argument("--backend", default=None, help="backend answering the cascade (daqp)")
+    q.add_argument("--form", choices=("reduced", "frozen"), default=None, help="cascade form")
+    q.add_argument("--native", action="store_true", help="the QP-native variant's QPs")
+    q.add_argument("--every", type=int, default=1, help="only every k-th tick's QPs (1)")
+    q.add_argument("--module", default=None, help="test-set module name (stc_<scenario>)")
     ex.set_defaults(func=cmd_export)
 
     rp = sub.add_parser("report", help="one self-contained HTML page of a `stc run` folder")

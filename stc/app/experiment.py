@@ -76,7 +76,7 @@ def run_one(cfg: Config, rcfg: ResolverConfig, out: Path, record: bool, progress
             )
         except (RunAborted, SimulationDiverged) as exc:
             aborted, result = f"{type(exc).__name__}: {exc}", None
-    if record:  # every tick's hierarchy, for `stc qpbench` (the replay below uses the memory)
+    if record:  # every tick's hierarchy, for `stc export --format qpbenchmark` (replay: memory)
         path = out / f"{stem}{hierarchy_record.SUFFIX}"
         hierarchy_record.save(
             path, resolver.ticks, hierarchy_record.record_meta(cfg, rcfg, plant_cfg.Ts)

@@ -30,7 +30,9 @@ from stc.app.outdir import LOCK_NAME
 from stc.atomic import write_text_atomic
 from stc.errors import ConfigError, InputValueError
 
-FORMATS = ("parquet", "csv", "mcap")
+#: the formats of ``stc export``; ``qpbenchmark`` is the cascade's level QPs of the run
+#: (:mod:`stc.app.qpbench`), the others the tick logs as tables or MCAP
+FORMATS = ("parquet", "csv", "mcap", "qpbenchmark")
 RUNLOG, TIMING = ".runlog.jsonl", ".timing.jsonl"
 
 

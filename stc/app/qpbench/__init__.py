@@ -1,4 +1,4 @@
-"""`stc qpbench`: a run's control-tick QPs as a qpbenchmark test set.
+"""`stc export --format qpbenchmark`: a run's control-tick QPs as a qpbenchmark test set.
 
 :mod:`.record` saves the main run's hierarchies in the run folder (``stc run``);
 :mod:`.capture` records each QP a cascade hands its backend; :func:`export_qpbenchmark` poses

@@ -1,4 +1,4 @@
-"""`stc qpbench RUN_DIR --out DIR`: every level QP of a run, as a qpbenchmark test set.
+"""`stc export RUN_DIR --format qpbenchmark`: every level QP of a run, as a qpbenchmark test set.
 
 The main run's recorded hierarchies (``<label>.hierarchies.npz``, :mod:`stc.app.qpbench.record`)
 are solved again, tick by tick, by a :class:`solvers.cascade.CascadeResolver` whose backend is a
@@ -63,7 +63,7 @@ def _qpsolvers():
         import qpsolvers
     except ImportError as exc:
         raise MissingExtra(
-            "`stc qpbench` writes qpsolvers problems (pip install 'stc[qpbench]')"
+            "the qpbenchmark export writes qpsolvers problems (pip install 'stc[qpbench]')"
         ) from exc
     return qpsolvers
 
@@ -247,7 +247,7 @@ def _test_set_source(module: str, s: dict) -> str:
         f"(every {s['every']}, Ts = {s['Ts']:g} s) "
         f"of the stc '{s['scenario']}' scenario, closed loop in MuJoCo (run resolver "
         f"{s['run_resolver']}): {s['qps_posed']} QPs, {s['problems']} distinct ones (bitwise "
-        f"duplicates written once). Made by stc {s['stc']} `stc qpbench`."
+        f"duplicates written once). Made by stc {s['stc']} `stc export --format qpbenchmark`."
     )
     return _TEMPLATE.format(
         module=module,
@@ -259,7 +259,7 @@ def _test_set_source(module: str, s: dict) -> str:
 
 
 _TEMPLATE = '''#!/usr/bin/env python3
-"""qpbenchmark test set written by `stc qpbench`: {module}.
+"""qpbenchmark test set written by `stc export --format qpbenchmark`: {module}.
 
 Run it with ``python {module}.py run --author NAME`` (or ``qpbenchmark {module}.py run``); the
 results go to ``results/{module}.csv`` and the report to ``results/{module}.md``.

@@ -23,6 +23,7 @@ from pathlib import Path
 
 import numpy as np
 
+from stc.errors import InputValueError
 from stc.hierarchy import Hierarchy, Level, Task
 
 FORMAT = 1
@@ -91,7 +92,7 @@ def save(path: str | Path, ticks, meta: dict) -> Path:
         os.umask(mask)
         os.fchmod(fd, 0o666 & ~mask)
         with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(fh, **arrays)
+            np.savez_compressed(fh, **arrays)  # type: ignore[arg-type]  # numpy's stub types **kwds as allow_pickle's bool
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
@@ -124,4 +125,7 @@ def load(path: str | Path) -> tuple[list[Hierarchy], np.ndarray, np.ndarray, dic
                         row += m
                     levels.append(Level(tasks, name=level_name))
                 hierarchies[int(tick)] = Hierarchy(levels)
-        return hierarchies, data["x"], data["found"], meta
+        missing = [i for i, h in enumerate(hierarchies) if h is None]
+        if missing:  # a recording names its ticks; one not stored is a damaged file
+            raise InputValueError(f"{str(path)!r}: ticks {missing[:5]} are not in the recording")
+        return [h for h in hierarchies if h is not None], data["x"], data["found"], meta
