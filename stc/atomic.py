@@ -13,7 +13,9 @@ import json
 import math
 import os
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
+from typing import IO
 
 import numpy as np
 
@@ -36,13 +38,19 @@ def write_text_atomic(path: str | Path, text: str) -> Path:
 
     A crash mid-write leaves the previous file (or none), never a half-written one.
     """
+    return write_atomic(path, lambda fh: fh.write(text), binary=False)
+
+
+def write_atomic(path: str | Path, write: Callable[[IO], object], binary: bool = True) -> Path:
+    """``write(fh)`` into a temporary file beside ``path``, flushed to disk, then renamed over it:
+    the file is absent, the old one, or complete (a crash never leaves half of it)."""
     path = Path(path)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         os.fchmod(fd, 0o666 & ~_umask())  # as open() would create it: one mode for every file
-        with os.fdopen(fd, "w") as fh:
-            fh.write(text)
+        with os.fdopen(fd, "wb" if binary else "w") as fh:
+            write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)

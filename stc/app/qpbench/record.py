@@ -17,12 +17,11 @@ stacked in hierarchy order), ``s{k}`` ``(ticks, switching rows)`` (uint8 activat
 from __future__ import annotations
 
 import json
-import os
-import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from stc.atomic import write_atomic
 from stc.errors import InputValueError
 from stc.hierarchy import Hierarchy, Level, Task
 
@@ -86,20 +85,8 @@ def save(path: str | Path, ticks, meta: dict) -> Path:
     """Write ``ticks`` to ``path`` atomically (absent or complete, never half-written)."""
     path = Path(path)
     arrays = pack(ticks, meta)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
-    try:
-        mask = os.umask(0o022)
-        os.umask(mask)
-        os.fchmod(fd, 0o666 & ~mask)
-        with os.fdopen(fd, "wb") as fh:
-            np.savez_compressed(fh, **arrays)  # type: ignore[arg-type]  # numpy's stub types **kwds as allow_pickle's bool
-            fh.flush()
-            os.fsync(fh.fileno())
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-    return path
+    # numpy's stub types **kwds as allow_pickle's bool
+    return write_atomic(path, lambda fh: np.savez_compressed(fh, **arrays))  # type: ignore[arg-type]
 
 
 def load(path: str | Path) -> tuple[list[Hierarchy], np.ndarray, np.ndarray, dict]:
