@@ -26,18 +26,13 @@ from dataclasses import dataclass
 import numpy as np
 
 from stc.robot import Robot
+from stc.tasks.geometry import PC_GRAD, pc_sigma  # 003 eq. (32)-(35), shared with stc.tasks
+
+__all__ = ["PC_GRAD", "LINK_POINTS", "PC_NAMES", "TickKinematics", "link_points", "pc_sigma"]
+__all__ += ["rr_approach", "rr_names", "tick_kinematics"]
 
 PC_NAMES = ("a", "b", "c", "d")
 LINK_POINTS = 6
-
-
-def pc_sigma(p: np.ndarray, y_a: float, y_b: float, z_c: float, z_d: float) -> np.ndarray:
-    """003 eq. (32)-(35) at the point ``p``."""
-    return np.array([p[1] - y_a, -(p[1] - y_b), p[2] - z_c, -(p[2] - z_d)])
-
-
-#: gradients of 003 eq. (32)-(35), rows a, b, c, d (constant: planes)
-PC_GRAD = np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]])
 
 
 def rr_names(joints: int) -> tuple[str, ...]:

@@ -1,0 +1,288 @@
+"""Sliding-mode tasks of order 1 from the papers, in acceleration form (``x = qdd``).
+
+- :class:`ForceTask`: the equality SMC force level of 000 (Level 1, eq. (22)-(28)):
+  ``sigma = F[rows] - F_ref`` (eq. (23)-(25)), ``phi = sigma + K_c dsigma/dt`` (eq. (22), a
+  backward difference), rows ``-K_c H J_n qdd = -g o sign(phi)`` (eq. (27)) with the gain ``g``
+  of a law of :mod:`stc.gains` (eq. (13)-(17)), ``J_n`` the frame's local Jacobian, ``H`` the row
+  selection (eq. (26)). The sign: stc's wrench is what the environment exerts on the tool, so
+  the folded stiffness ``K_s`` of eq. (28) is negative (``stc.papers.p000_polishing``).
+- :class:`ApproachTask`: 002's approach speed limit (eq. (10)-(11), (18)), a switching row.
+- :class:`BoundaryTask`: 002's superellipse boundary fixed to the workpiece (eq. (12)-(15),
+  (18)), a switching row.
+- :class:`PlaneTask`: half-spaces ``n_k^T p <= c_k`` on a frame's origin, 003's canvas planes
+  (eq. (32)-(35)) in the form of 003 eq. (25): ``phi_k = sigma_k + K n_k^T J_v qd``, switching
+  rows ``K n_k^T J_v qdd = -u+`` (002 eq. (17)).
+
+The maths is :mod:`stc.tasks.geometry`'s (which the 002 controller uses too).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stc.errors import InputTypeError, InputValueError
+from stc.filters import BackwardDifference
+from stc.gains import SwitchingGain
+from stc.hierarchy import Task
+from stc.measurement import Measurement
+from stc.robot import Robot
+from stc.rotations import quat_matrix
+from stc.smc import equality_smc_task, inequality_smc_task
+from stc.tasks.base import TaskBase, gain_vector, positive_number
+from stc.tasks.geometry import PC_GRAD, approach_constraint, boundary_constraint
+from stc.validate import as_finite
+
+H_ROWS_000 = (2, 3, 4)  # 000 eq. (26): F_z, tau_alpha, tau_beta of [F; tau], z, wx, wy of [v; w]
+
+
+def _extra(task: str, m: Measurement, key: str) -> np.ndarray:
+    if key not in m.extras:
+        raise InputValueError(
+            f"task {task!r} needs the measurement extra {key!r}; got {sorted(m.extras)}"
+        )
+    return m.extras[key]
+
+
+class ForceTask(TaskBase):
+    """000's Level 1: equality SMC on wrench rows (module docstring; 000 eq. (22)-(28)).
+
+    Args:
+        rows: indices into the wrench ``[F; tau]`` (and the twist ``[v; w]``) of ``frame``,
+            000's ``H`` (eq. (26)): ``(2, 3, 4)``.
+        target: ``F_ref`` per row (N, N m), e.g. ``[-15, 0, 0]``.
+        gain_law: a :class:`stc.gains.SwitchingGain` with one weight per row; its ``Ts`` is the
+            period of the backward difference.
+        Kc: s, per row or scalar, ``> 0`` (eq. (22)).
+        frame: the frame of the wrench (the F/T sensor's tool frame).
+        name: defaults to ``"force"``.
+    """
+
+    order = 1
+
+    def __init__(
+        self, rows=H_ROWS_000, target=0.0, gain_law=None, Kc=0.15, frame="tool", name="force"
+    ):
+        super().__init__(name)
+        try:
+            self.rows = np.array([int(r) for r in rows], dtype=int)
+        except (TypeError, ValueError):
+            raise InputTypeError(
+                f"task {name!r}.rows: expected wrench indices, got {rows!r}"
+            ) from None
+        if (
+            not self.rows.size
+            or len(set(self.rows.tolist())) != self.rows.size
+            or not ((self.rows >= 0) & (self.rows < 6)).all()
+        ):
+            raise InputValueError(f"task {name!r}.rows: distinct indices in 0..5, got {rows!r}")
+        k = self.rows.size
+        t = as_finite(f"task {name!r}.target", target)
+        self.target = np.broadcast_to(t, (k,)).copy() if t.ndim == 0 else t
+        if self.target.shape != (k,):
+            raise InputValueError(f"task {name!r}.target: needs {k} values, got {target!r}")
+        if not isinstance(gain_law, SwitchingGain):
+            raise InputTypeError(
+                f"task {name!r}.gain_law: expected a stc.gains.SwitchingGain, "
+                f"got {type(gain_law).__name__}"
+            )
+        if gain_law.rows != k:
+            raise InputValueError(f"task {name!r}.gain_law: has {gain_law.rows} rows, the task {k}")
+        self.gain_law = gain_law
+        self.Kc = np.broadcast_to(
+            gain_vector(f"task {name!r}.Kc", Kc, k, positive=True), (k,)
+        ).copy()
+        self.frame = frame
+        self.d_sigma = BackwardDifference(gain_law.Ts)  # 000 pseudo-code line 7
+        self.phi = np.zeros(k)
+        self.sigma = np.zeros(k)
+
+    def reset(self) -> None:
+        self.d_sigma.reset()
+        self.gain_law.reset()
+
+    def compute(self, robot: Robot, m: Measurement) -> Task:
+        if m.wrench is None:
+            raise InputValueError(f"task {self.name!r} needs the F/T wrench (000 eq. (23)-(25))")
+        self.sigma = m.wrench[self.rows] - self.target  # 000 eq. (23)-(25)
+        self.phi = self.sigma + self.Kc * self.d_sigma.update(self.sigma)  # 000 eq. (22)
+        g = self.gain_law.update(self.phi)  # 000 eq. (13)-(17)
+        Jn = robot.frame_jacobian(m.q, self.frame, "local")
+        A = -self.Kc[:, None] * Jn[self.rows]  # 000 eq. (27), sign: module docstring
+        return equality_smc_task(A, self.phi, g, self.name)  # 000 eq. (27)
+
+    def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
+        """The part of ``phi`` that ``qd`` moves, under the contact model of 000 eq. (28) with
+        ``K_s`` folded into the gain (``F`` rate ``= -K_s J_n qd``): ``-K_c (J_n qd)[rows]``."""
+        return -self.Kc * (robot.frame_jacobian(m.q, self.frame, "local") @ m.qd)[self.rows]
+
+    def _fields(self) -> str:
+        return (
+            f"rows={self.rows.tolist()}, target={self.target.tolist()}, Kc={self.Kc.tolist()}, "
+            f"law={self.gain_law.p.law!r}, frame={self.frame!r}"
+        )
+
+
+class ApproachTask(TaskBase):
+    """002's approach constraint (002 eq. (10)-(11), (18)): one switching row.
+
+    ``phi_d = eps_d - d - K_d1 d_dot``, ``d_dot = -n^T J_v qd``; row ``K_d1 n^T J_v qdd = -u+``
+    while ``phi_d > 0``. ``d`` and ``n`` (unit, tool tip towards the surface, world) are read
+    from the measurement's extras ``distance`` and ``normal``.
+
+    Args:
+        eps_d: security margin, m (> 0). K_d1: s (> 0). u_plus: the row's gain (>= 0).
+        frame: the tool tip. distance, normal: the extras' keys. name: ``"approach"``.
+    """
+
+    order = 1
+
+    def __init__(
+        self, eps_d, K_d1, u_plus, frame="tool", distance="d_true", normal="n_true", name="approach"
+    ):
+        super().__init__(name)
+        self.eps_d = positive_number(f"task {name!r}.eps_d", eps_d)
+        self.K_d1 = positive_number(f"task {name!r}.K_d1", K_d1)
+        self.u_plus = positive_number(f"task {name!r}.u_plus", u_plus, allow_zero=True)
+        self.frame, self.distance, self.normal = frame, distance, normal
+        self.phi = -np.inf
+
+    def _row(self, robot: Robot, m: Measurement):
+        d = float(np.ravel(_extra(self.name, m, self.distance))[0])
+        n = _extra(self.name, m, self.normal)
+        Jv = robot.frame_jacobian(m.q, self.frame, "world")[:3]
+        return approach_constraint(d, n, Jv, m.qd, self.eps_d, self.K_d1)  # 002 eq. (10)-(11)
+
+    def compute(self, robot: Robot, m: Measurement) -> Task:
+        row = self._row(robot, m)
+        self.phi = row.phi
+        return inequality_smc_task(
+            row.Lg_phi[None], [row.phi], self.u_plus, self.name
+        )  # 002 eq. (17)-(18)
+
+    def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
+        return np.array([self._row(robot, m).phi])
+
+    def _fields(self) -> str:
+        return f"eps_d={self.eps_d}, K_d1={self.K_d1}, u_plus={self.u_plus}, frame={self.frame!r}"
+
+
+class BoundaryTask(TaskBase):
+    """002's superellipse boundary (002 eq. (12)-(15), (18)): one switching row.
+
+    ``phi_b = sigma_b + K_b1 C^T R_w^T J_v qd``; row ``K_b1 C^T R_w^T J_v qdd = -u+`` while
+    ``phi_b > 0``. The workpiece pose is the extra ``workpiece`` (position, quaternion
+    ``w x y z``: 002's ``panel_pose``) or, if given, the fixed ``R_w, o_w``.
+
+    Args:
+        center: ``p_c`` in the workpiece frame, m. axes: ``(W, H, M)``, m (> 0).
+        m: exponent (> 1; 002: 4). K_b1: s (> 0). u_plus: gain (>= 0).
+        frame, workpiece: the tool tip and the extra's key. R_w, o_w: a fixed workpiece pose.
+        name: ``"boundary"``.
+    """
+
+    order = 1
+
+    def __init__(
+        self,
+        center,
+        axes,
+        m,
+        K_b1,
+        u_plus,
+        frame="tool",
+        workpiece="panel_pose",
+        R_w=None,
+        o_w=None,
+        name="boundary",
+    ):
+        super().__init__(name)
+        self.center = as_finite(f"task {name!r}.center", center, shape=(3,))
+        self.axes = gain_vector(f"task {name!r}.axes", axes, 3, positive=True)
+        if self.axes.shape != (3,):
+            raise InputValueError(f"task {name!r}.axes: needs 3 semi-axes, got {axes!r}")
+        self.m = positive_number(f"task {name!r}.m", m)
+        if not self.m > 1:
+            raise InputValueError(f"task {name!r}.m: the exponent must be > 1, got {m!r}")
+        self.K_b1 = positive_number(f"task {name!r}.K_b1", K_b1)
+        self.u_plus = positive_number(f"task {name!r}.u_plus", u_plus, allow_zero=True)
+        self.frame, self.workpiece = frame, workpiece
+        if (R_w is None) != (o_w is None):
+            raise InputValueError(f"task {name!r}: give both R_w and o_w, or neither")
+        self.R_w = None if R_w is None else as_finite("R_w", R_w, shape=(3, 3))
+        self.o_w = None if o_w is None else as_finite("o_w", o_w, shape=(3,))
+        self.phi = -np.inf
+
+    def _row(self, robot: Robot, m: Measurement):
+        if self.R_w is not None and self.o_w is not None:
+            R_w, o_w = self.R_w, self.o_w
+        else:
+            pose = _extra(self.name, m, self.workpiece)
+            R_w, o_w = quat_matrix(pose[3:]), pose[:3]
+        p = robot.position(m.q, self.frame)
+        Jv = robot.frame_jacobian(m.q, self.frame, "world")[:3]
+        return boundary_constraint(
+            p, R_w, o_w, self.center, self.axes, self.m, Jv, m.qd, self.K_b1
+        )  # 002 eq. (12)-(15)
+
+    def compute(self, robot: Robot, m: Measurement) -> Task:
+        row = self._row(robot, m)
+        self.phi = row.phi
+        return inequality_smc_task(
+            row.Lg_phi[None], [row.phi], self.u_plus, self.name
+        )  # 002 eq. (17)-(18)
+
+    def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
+        return np.array([self._row(robot, m).phi])
+
+    def _fields(self) -> str:
+        return f"axes={self.axes.tolist()}, m={self.m}, K_b1={self.K_b1}, u_plus={self.u_plus}"
+
+
+class PlaneTask(TaskBase):
+    """Half-spaces ``n_k^T p <= c_k`` on a frame's origin as switching rows (module docstring).
+
+    Args:
+        normals: ``(k, 3)`` outward normals (world). offsets: ``(k,)`` the ``c_k``, m.
+        K: s (> 0), 003 eq. (25). u_plus: gain (>= 0). frame: the constrained point.
+        name: ``"planes"``.
+    """
+
+    order = 1
+
+    def __init__(self, normals, offsets, K, u_plus, frame="tool", name="planes"):
+        super().__init__(name)
+        self.normals = as_finite(f"task {name!r}.normals", normals, ndim=2)
+        k = self.normals.shape[0]
+        if self.normals.shape[1] != 3 or k == 0:
+            raise InputValueError(
+                f"task {name!r}.normals: expected (k, 3), got {self.normals.shape}"
+            )
+        self.offsets = as_finite(f"task {name!r}.offsets", offsets, shape=(k,))
+        self.K = positive_number(f"task {name!r}.K", K)
+        self.u_plus = positive_number(f"task {name!r}.u_plus", u_plus, allow_zero=True)
+        self.frame = frame
+        self.phi = np.full(k, -np.inf)
+
+    @classmethod
+    def canvas(cls, y_a, y_b, z_c, z_d, K, u_plus, frame="tool", name="canvas"):
+        """003's four planes (003 eq. (32)-(35)), ``sigma <= 0`` in 003's signs:
+        ``sigma_a = y - y_a``, ``sigma_b = -(y - y_b)``, ``sigma_c = z - z_c``,
+        ``sigma_d = -(z - z_d)`` (so ``y_b <= y <= y_a``, ``z_d <= z <= z_c``), with the
+        gradients :data:`stc.tasks.geometry.PC_GRAD`."""
+        return cls(PC_GRAD, [y_a, -y_b, z_c, -z_d], K, u_plus, frame, name)
+
+    def _rows(self, robot: Robot, m: Measurement):
+        p = robot.position(m.q, self.frame)
+        G = self.normals @ robot.frame_jacobian(m.q, self.frame, "world")[:3]
+        sigma = self.normals @ p - self.offsets  # 003 eq. (32)-(35) for PC_GRAD
+        return sigma + self.K * (G @ m.qd), self.K * G  # 003 eq. (25)
+
+    def compute(self, robot: Robot, m: Measurement) -> Task:
+        self.phi, A = self._rows(robot, m)
+        return inequality_smc_task(A, self.phi, self.u_plus, self.name)  # 002 eq. (17)
+
+    def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
+        return self._rows(robot, m)[0]
+
+    def _fields(self) -> str:
+        return f"planes={len(self.offsets)}, K={self.K}, u_plus={self.u_plus}, frame={self.frame!r}"

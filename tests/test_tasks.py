@@ -1,0 +1,295 @@
+"""stc.tasks: every task's rows against finite differences of its output on the Panda, errors,
+switching activation, state, and the done-when of issue #16: a stack built from stc.tasks alone
+solved by pinv and by the cascade on every backend, agreeing to 1e-9."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from stc.errors import InputTypeError, InputValueError, ShapeError, StateError
+from stc.gains import GainParams, SwitchingGain
+from stc.measurement import Measurement
+from stc.robots import get_robot
+from stc.tasks import (
+    ApproachTask,
+    BoundaryTask,
+    ForceTask,
+    FrameTask,
+    JointLimitTask,
+    JointSpeedLimitTask,
+    PlaneTask,
+    PostureTask,
+    Stack,
+)
+
+
+@pytest.fixture(scope="module")
+def panda():
+    return get_robot("panda")
+
+
+def _state(robot, seed=0):
+    rng = np.random.default_rng(seed)
+    q = robot.random_configuration(rng, margin=0.1)
+    qd = rng.uniform(-0.8, 0.8, robot.n)
+    return q, qd
+
+
+def _m(q, qd, **extras):
+    extras = {"d_true": np.array([0.01]), "n_true": np.array([0.0, 0.6, -0.8])} | extras
+    extras.setdefault("panel_pose", np.array([0.4, 0.1, 0.3, 0.9238795, 0.0, 0.3826834, 0.0]))
+    return Measurement(0.0, q, qd, wrench=np.arange(6.0) - 2.0, extras=extras)
+
+
+def _tasks(robot, q):
+    target = robot.frame_pose(robot.q_home, "tool")
+    gain = SwitchingGain(GainParams(law="m5", W=[0.01, 1.0, 1.0]), 0.002, rows=3)
+    return [
+        FrameTask("tool", kp=10.0, kd=6.0, target=target),
+        FrameTask("tool", kp=4.0, kd=3.0, reference="local", target=target, name="tool_local"),
+        FrameTask("panda_link5", 3.0, 2.0, mask="position", target=target, name="link5_pos"),
+        FrameTask(
+            "tool", 3.0, 2.0, mask=[0, 0, 1, 1, 1, 0], reference="local", name="zab", target=target
+        ),  # fmt: skip
+        PostureTask(kp=1.0, kd=2.0),
+        JointLimitTask(margin=0.2, gain=2.0, K=0.4),
+        JointSpeedLimitTask(gain=3.0, scale=0.1),
+        ForceTask((2, 3, 4), [-15.0, 0.0, 0.0], gain, Kc=[0.15, 0.1, 0.1]),
+        ApproachTask(eps_d=0.002, K_d1=2.5, u_plus=0.65),
+        BoundaryTask([0.0, 0.0, 0.0], [0.2, 0.25, 0.35], 4.0, 1.6, 0.65),
+        PlaneTask.canvas(0.1, -0.3, 0.6, 0.1, K=0.5, u_plus=0.2),
+    ]
+
+
+@pytest.mark.parametrize("k", range(11))
+def test_rows_are_the_derivative_of_the_output(panda, k):
+    """mink's test_jacobians, for every task: ``A`` is the derivative of the output in the
+    variable the task is written in (``q`` for order 2, ``qd`` for order 1: ``L_g phi``), and
+    the drift subtracted in ``b`` is ``d/dt (A) qd``, a finite difference along ``qd``."""
+    q, qd = _state(panda, seed=k)
+    task = _tasks(panda, q)[k]
+    m = _m(q, qd)
+    A = task.compute(panda, m).A
+    h = 1e-6
+    fd = np.empty_like(A)
+    for j in range(panda.n):
+        dq = np.zeros(panda.n)
+        dq[j] = h
+        if task.order == 2:
+            plus = task.output(panda, _m(q + dq, qd), at=q)
+            minus = task.output(panda, _m(q - dq, qd), at=q)
+        else:
+            plus, minus = task.output(panda, _m(q, qd + dq)), task.output(panda, _m(q, qd - dq))
+        fd[:, j] = (plus - minus) / (2 * h)
+    np.testing.assert_allclose(A, fd, atol=1e-7, err_msg=repr(task))
+    drift = task.drift(panda, m)
+    if task.order == 2:
+        a_plus = task.compute(panda, _m(q + h * qd, qd)).A
+        a_minus = task.compute(panda, _m(q - h * qd, qd)).A
+        np.testing.assert_allclose(drift, (a_plus - a_minus) / (2 * h) @ qd, atol=1e-7)
+    else:
+        assert drift is None  # sliding-mode rows do not subtract L_f phi (000 eq. (11))
+
+
+def test_frame_task_rows_and_errors(panda):
+    q, qd = _state(panda, 3)
+    T = panda.frame_pose(q, "tool")
+    task = FrameTask("tool", kp=2.0, kd=1.0, target=T)
+    t = task.compute(panda, _m(q, np.zeros(7)))
+    np.testing.assert_allclose(t.b, 0.0, atol=1e-12)  # at the target, at rest: no drift
+    assert t.switching is None and t.m == 6
+    # local rows are the world equations rotated: same solution set
+    local = FrameTask(
+        "tool", 2.0, 1.0, reference="local", target=panda.frame_pose(panda.q_home, "tool")
+    )
+    world = FrameTask("tool", 2.0, 1.0, target=panda.frame_pose(panda.q_home, "tool"))
+    tl, tw = local.compute(panda, _m(q, qd)), world.compute(panda, _m(q, qd))
+    x = np.linalg.lstsq(tw.A, tw.b, rcond=None)[0]
+    np.testing.assert_allclose(tl.A @ x, tl.b, atol=1e-10)
+    assert (
+        FrameTask("tool", 1.0, 1.0, mask="orientation", target=T).compute(panda, _m(q, qd)).m == 3
+    )
+    with pytest.raises(StateError, match="set_target"):
+        FrameTask("tool", 1.0, 1.0).compute(panda, _m(q, qd))
+    with pytest.raises(InputValueError, match="mask"):
+        FrameTask("tool", 1.0, 1.0, mask="pos")
+    with pytest.raises(InputValueError, match="no row"):
+        FrameTask("tool", 1.0, 1.0, mask=[0] * 6)
+    with pytest.raises(InputValueError, match="kp"):
+        FrameTask("tool", -1.0, 1.0)
+    with pytest.raises(InputTypeError, match="kd"):
+        FrameTask("tool", 1.0, "fast")
+    with pytest.raises(InputValueError, match="reference"):
+        FrameTask("tool", 1.0, 1.0, reference="base")
+    with pytest.raises(InputValueError, match="rotation"):
+        FrameTask("tool", 1.0, 1.0, target=2 * np.eye(4))
+    assert "frame='tool'" in repr(task)
+
+
+def test_frame_task_error_is_the_log_map(panda):
+    T = panda.frame_pose(panda.q_home, "tool").copy()
+    task = FrameTask("tool", 1.0, 1.0, target=T)
+    c, s = np.cos(0.3), np.sin(0.3)
+    T2 = T.copy()
+    T2[:3, :3] = np.array([[c, -s, 0], [s, c, 0], [0, 0, 1]]) @ T[:3, :3]
+    T2[:3, 3] += [0.01, 0.0, -0.02]
+    task.set_target(T2)
+    np.testing.assert_allclose(
+        task.error(panda, panda.q_home), [0.01, 0, -0.02, 0, 0, 0.3], atol=1e-12
+    )
+
+
+def test_posture_task(panda):
+    q, qd = _state(panda, 4)
+    t = PostureTask(kp=2.0, kd=3.0).compute(panda, _m(q, qd))
+    np.testing.assert_allclose(t.b, 2.0 * (panda.q_home - q) - 3.0 * qd)  # 000 eq. (31)
+    with pytest.raises(ShapeError):
+        PostureTask(1.0, 1.0, target=[0.0, 1.0]).compute(panda, _m(q, qd))
+
+
+def test_joint_limit_rows_switch_on_near_a_limit(panda):
+    task = JointLimitTask(margin=0.1, gain=2.0, K=0.5)
+    q = panda.q_home.copy()
+    t = task.compute(panda, _m(q, np.zeros(7)))
+    assert t.switching is not None and not t.switching.any() and t.m == 14
+    q[3] = panda.upper[3] - 0.05  # inside the margin: phi_u = 0.05 > 0
+    t = task.compute(panda, _m(q, np.zeros(7)))
+    assert np.flatnonzero(t.switching).tolist() == [3]
+    assert t.A[3, 3] == 0.5 and t.b[3] == -2.0  # K qdd_3 = -u+: decelerate away
+    qd = np.zeros(7)
+    qd[0] = -1.0  # towards the lower limit: phi_l = (lower + m) - q - K qd
+    q2 = panda.q_home.copy()
+    q2[0] = panda.lower[0] + 0.3
+    assert np.flatnonzero(task.compute(panda, _m(q2, qd)).switching).tolist() == [7]
+    with pytest.raises(InputValueError):
+        JointLimitTask(margin=-0.1, gain=1.0)
+    with pytest.raises(InputValueError):
+        JointLimitTask(margin=0.1, gain=1.0, K=0.0)
+
+
+def test_joint_speed_limit(panda):
+    task = JointSpeedLimitTask(gain=3.0)
+    qd = np.zeros(7)
+    qd[2] = -1.1 * panda.velocity[2]
+    t = task.compute(panda, _m(panda.q_home, qd))
+    assert np.flatnonzero(t.switching).tolist() == [2]
+    assert t.A[2, 2] == -1.0 and t.b[2] == -3.0  # sign(qd) qdd = -u+: slow down
+    with pytest.raises(InputValueError):
+        JointSpeedLimitTask(gain=1.0, scale=0.0)
+
+
+def test_force_task_state_and_reset(panda):
+    law = SwitchingGain(GainParams(law="m5", W=[0.01, 1.0, 1.0]), 0.002, rows=3)
+    task = ForceTask((2, 3, 4), [-15.0, 0.0, 0.0], law, Kc=0.15)
+    q, qd = _state(panda, 5)
+    w0 = np.array([0.0, 0.0, -10.0, 0.2, -0.1, 0.0])
+    t = task.compute(panda, Measurement(0.0, q, qd, wrench=w0))
+    np.testing.assert_allclose(task.phi, [5.0, 0.2, -0.1])  # no derivative at the first sample
+    np.testing.assert_allclose(t.b, -law.gain * np.sign(task.phi))  # 000 eq. (27)
+    w1 = w0 + [0, 0, 0.002, 0, 0, 0]
+    task.compute(panda, Measurement(0.002, q, qd, wrench=w1))
+    np.testing.assert_allclose(task.phi[0], 5.002 + 0.15 * 1.0)  # 000 eq. (22)
+    task.reset()
+    task.compute(panda, Measurement(0.004, q, qd, wrench=w1))
+    np.testing.assert_allclose(task.phi[0], 5.002)  # the derivative memory was reset
+    with pytest.raises(InputValueError, match="wrench"):
+        task.compute(panda, Measurement(0.0, q, qd))
+    with pytest.raises(InputTypeError, match="SwitchingGain"):
+        ForceTask((2, 3, 4), 0.0, gain_law=None)
+    with pytest.raises(InputValueError, match="rows"):
+        ForceTask((2, 2, 4), 0.0, law)
+    with pytest.raises(InputValueError, match="gain_law"):
+        ForceTask((2, 3), 0.0, law)
+
+
+def test_approach_and_boundary_match_002(panda):
+    from stc.papers.p002_cooperative_sanding.constraints import approach_constraint
+
+    q, qd = _state(panda, 6)
+    m = _m(q, qd)
+    task = ApproachTask(0.002, 2.5, 0.65)
+    t = task.compute(panda, m)
+    row = approach_constraint(
+        0.01, m.extras["n_true"], panda.frame_jacobian(q, "tool")[:3], qd, 0.002, 2.5
+    )
+    assert task.phi == row.phi and np.array_equal(t.A[0], row.Lg_phi)
+    assert t.switching[0] == float(row.phi > 0)
+    with pytest.raises(InputValueError, match="extra"):
+        task.compute(panda, Measurement(0.0, q, qd))
+    b = BoundaryTask([0, 0, 0], [0.01, 0.01, 0.01], 4.0, 1.6, 0.65, R_w=np.eye(3), o_w=[5.0, 0, 0])
+    assert b.compute(panda, m).switching[0] == 1.0  # far outside the small box
+    with pytest.raises(InputValueError, match="exponent"):
+        BoundaryTask([0, 0, 0], [1, 1, 1], 1.0, 1.6, 0.65)
+
+
+def test_plane_task_is_003s_planes(panda):
+    from stc.tasks.geometry import pc_sigma
+
+    q, _ = _state(panda, 7)
+    task = PlaneTask.canvas(0.1, -0.3, 0.6, 0.1, K=0.5, u_plus=0.2)
+    task.compute(panda, _m(q, np.zeros(7)))
+    p = panda.position(q)
+    np.testing.assert_allclose(task.phi, pc_sigma(p, 0.1, -0.3, 0.6, 0.1), atol=1e-15)
+    with pytest.raises(InputValueError):
+        PlaneTask(np.ones((2, 2)), [0, 0], 0.5, 0.2)
+
+
+def test_stack_levels_names_and_reset(panda):
+    law = SwitchingGain(GainParams(law="m1", K_int=1.0, W=[1.0]), 0.01, rows=1)
+    force = ForceTask((2,), -5.0, law, Kc=0.1)
+    frame = FrameTask(
+        "tool", 1.0, 1.0, mask="orientation", target=panda.frame_pose(panda.q_home, "tool")
+    )
+    stack = Stack([[force], [frame, PostureTask(1.0, 1.0)]])
+    m = Measurement(0.0, panda.q_home, np.zeros(7), wrench=np.zeros(6))
+    h = stack.hierarchy(panda, m)
+    assert [lv.name for lv in h.levels] == ["force", "tool+posture"]
+    assert [lv.m for lv in h.levels] == [1, 10]
+    for _ in range(3):
+        stack.hierarchy(panda, m)
+    assert law.integral[0] > 0
+    stack.reset()
+    assert law.integral[0] == 0.0 and force.d_sigma.prev is None
+    assert stack["posture"].name == "posture" and "force" in repr(stack)
+    with pytest.raises(InputValueError, match="unique"):
+        Stack([[PostureTask(1.0, 1.0)], [PostureTask(1.0, 1.0)]])
+    with pytest.raises(InputTypeError):
+        Stack([PostureTask(1.0, 1.0)])
+    with pytest.raises(InputValueError):
+        Stack([[]])
+
+
+def _cascades():
+    from solvers import available_backends
+    from solvers.registry import compiled_cascades
+
+    return [*available_backends(), *compiled_cascades()]
+
+
+def panda_stack(robot):
+    """Joint limits over a frame task over the posture, the done-when of issue #16."""
+    target = robot.frame_pose(robot.q_home, "tool").copy()
+    target[:3, 3] += [0.05, -0.03, 0.02]
+    return Stack(
+        [
+            [JointLimitTask(margin=0.3, gain=2.0, K=0.5)],
+            [FrameTask("tool", kp=10.0, kd=6.0, target=target)],
+            [PostureTask(kp=1.0, kd=2.0)],
+        ]
+    )
+
+
+@pytest.mark.parametrize("backend", _cascades())
+def test_panda_stack_pinv_and_cascade_agree(panda, backend):
+    from solvers import make_resolver
+
+    stack = panda_stack(panda)
+    q = panda.q_home.copy()
+    q[3] = panda.upper[3] - 0.25  # joint 4 inside its margin: a switching row active
+    m = Measurement(0.0, q, np.full(7, 0.1))
+    h = stack.hierarchy(panda, m)
+    assert h.levels[0].active_switching_rows().tolist() == [3]
+    ref = make_resolver("pinv").solve(h).raise_for_status()
+    sol = make_resolver("cascade", backend=backend).solve(h).raise_for_status()
+    assert np.abs(sol.x - ref.x).max() <= 1e-9, (backend, np.abs(sol.x - ref.x).max())
