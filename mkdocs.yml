@@ -89,6 +89,7 @@ nav:
       - stc.robot: api/stc.robot.md
       - stc.robots: api/stc.robots.md
       - stc.smc: api/stc.smc.md
+      - stc.tasks: api/stc.tasks.md
       - stc.errors: api/stc.errors.md
       - stc.config: api/stc.config.md
       - solvers.registry: api/solvers.registry.md

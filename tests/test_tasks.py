@@ -293,3 +293,13 @@ def test_panda_stack_pinv_and_cascade_agree(panda, backend):
     ref = make_resolver("pinv").solve(h).raise_for_status()
     sol = make_resolver("cascade", backend=backend).solve(h).raise_for_status()
     assert np.abs(sol.x - ref.x).max() <= 1e-9, (backend, np.abs(sol.x - ref.x).max())
+
+
+def test_example_stack_panda_runs(capsys):
+    import runpy
+    from pathlib import Path
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "stack_panda.py"
+    main = runpy.run_path(str(path))["main"]
+    assert main(["--steps", "5"]) <= 1e-9
+    assert "max |qdd_pinv - qdd_cascade" in capsys.readouterr().out

@@ -130,8 +130,13 @@ class ApproachTask(TaskBase):
     from the measurement's extras ``distance`` and ``normal``.
 
     Args:
-        eps_d: security margin, m (> 0). K_d1: s (> 0). u_plus: the row's gain (>= 0).
-        frame: the tool tip. distance, normal: the extras' keys. name: ``"approach"``.
+        eps_d: security margin, m (> 0).
+        K_d1: s (> 0); the allowed approach speed is ``(d - eps_d) / K_d1``.
+        u_plus: the row's gain (>= 0).
+        frame: the tool tip.
+        distance: the extra holding ``d``.
+        normal: the extra holding ``n``.
+        name: defaults to ``"approach"``.
     """
 
     order = 1
@@ -174,10 +179,16 @@ class BoundaryTask(TaskBase):
     ``w x y z``: 002's ``panel_pose``) or, if given, the fixed ``R_w, o_w``.
 
     Args:
-        center: ``p_c`` in the workpiece frame, m. axes: ``(W, H, M)``, m (> 0).
-        m: exponent (> 1; 002: 4). K_b1: s (> 0). u_plus: gain (>= 0).
-        frame, workpiece: the tool tip and the extra's key. R_w, o_w: a fixed workpiece pose.
-        name: ``"boundary"``.
+        center: ``p_c`` in the workpiece frame, m.
+        axes: ``(W, H, M)``, the semi-axes, m (> 0).
+        m: exponent (> 1; 002: 4).
+        K_b1: s (> 0).
+        u_plus: the row's gain (>= 0).
+        frame: the tool tip.
+        workpiece: the extra holding the workpiece pose.
+        R_w: a fixed workpiece orientation instead of the extra (with ``o_w``).
+        o_w: a fixed workpiece origin instead of the extra (with ``R_w``).
+        name: defaults to ``"boundary"``.
     """
 
     order = 1
@@ -242,9 +253,12 @@ class PlaneTask(TaskBase):
     """Half-spaces ``n_k^T p <= c_k`` on a frame's origin as switching rows (module docstring).
 
     Args:
-        normals: ``(k, 3)`` outward normals (world). offsets: ``(k,)`` the ``c_k``, m.
-        K: s (> 0), 003 eq. (25). u_plus: gain (>= 0). frame: the constrained point.
-        name: ``"planes"``.
+        normals: ``(k, 3)`` outward normals (world).
+        offsets: ``(k,)`` the ``c_k``, m.
+        K: s (> 0), 003 eq. (25).
+        u_plus: the rows' gain (>= 0).
+        frame: the constrained point.
+        name: defaults to ``"planes"``.
     """
 
     order = 1
