@@ -18,6 +18,8 @@ The maths is :mod:`stc.tasks.geometry`'s (which the 002 controller uses too).
 
 from __future__ import annotations
 
+from abc import abstractmethod
+
 import numpy as np
 
 from stc.errors import InputTypeError, InputValueError
@@ -122,7 +124,28 @@ class ForceTask(TaskBase):
         )
 
 
-class ApproachTask(TaskBase):
+class _OneSwitchingRow(TaskBase):
+    """A task of one 002-style switching row: ``_row`` gives its constraint (``phi`` and
+    ``Lg_phi``), ``compute`` the row ``Lg_phi qdd = -u+`` while ``phi > 0``."""
+
+    order = 1
+    u_plus: float
+
+    @abstractmethod
+    def _row(self, robot: Robot, m: Measurement): ...
+
+    def compute(self, robot: Robot, m: Measurement) -> Task:
+        row = self._row(robot, m)
+        self.phi = row.phi
+        return inequality_smc_task(
+            row.Lg_phi[None], [row.phi], self.u_plus, self.name
+        )  # 002 eq. (17)-(18)
+
+    def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
+        return np.array([self._row(robot, m).phi])
+
+
+class ApproachTask(_OneSwitchingRow):
     """002's approach constraint (002 eq. (10)-(11), (18)): one switching row.
 
     ``phi_d = eps_d - d - K_d1 d_dot``, ``d_dot = -n^T J_v qd``; row ``K_d1 n^T J_v qdd = -u+``
@@ -138,8 +161,6 @@ class ApproachTask(TaskBase):
         normal: the extra holding ``n``.
         name: defaults to ``"approach"``.
     """
-
-    order = 1
 
     def __init__(
         self, eps_d, K_d1, u_plus, frame="tool", distance="d_true", normal="n_true", name="approach"
@@ -157,21 +178,11 @@ class ApproachTask(TaskBase):
         Jv = robot.frame_jacobian(m.q, self.frame, "world")[:3]
         return approach_constraint(d, n, Jv, m.qd, self.eps_d, self.K_d1)  # 002 eq. (10)-(11)
 
-    def compute(self, robot: Robot, m: Measurement) -> Task:
-        row = self._row(robot, m)
-        self.phi = row.phi
-        return inequality_smc_task(
-            row.Lg_phi[None], [row.phi], self.u_plus, self.name
-        )  # 002 eq. (17)-(18)
-
-    def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
-        return np.array([self._row(robot, m).phi])
-
     def _fields(self) -> str:
         return f"eps_d={self.eps_d}, K_d1={self.K_d1}, u_plus={self.u_plus}, frame={self.frame!r}"
 
 
-class BoundaryTask(TaskBase):
+class BoundaryTask(_OneSwitchingRow):
     """002's superellipse boundary (002 eq. (12)-(15), (18)): one switching row.
 
     ``phi_b = sigma_b + K_b1 C^T R_w^T J_v qd``; row ``K_b1 C^T R_w^T J_v qdd = -u+`` while
@@ -190,8 +201,6 @@ class BoundaryTask(TaskBase):
         o_w: a fixed workpiece origin instead of the extra (with ``R_w``).
         name: defaults to ``"boundary"``.
     """
-
-    order = 1
 
     def __init__(
         self,
@@ -234,16 +243,6 @@ class BoundaryTask(TaskBase):
         return boundary_constraint(
             p, R_w, o_w, self.center, self.axes, self.m, Jv, m.qd, self.K_b1
         )  # 002 eq. (12)-(15)
-
-    def compute(self, robot: Robot, m: Measurement) -> Task:
-        row = self._row(robot, m)
-        self.phi = row.phi
-        return inequality_smc_task(
-            row.Lg_phi[None], [row.phi], self.u_plus, self.name
-        )  # 002 eq. (17)-(18)
-
-    def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
-        return np.array([self._row(robot, m).phi])
 
     def _fields(self) -> str:
         return f"axes={self.axes.tolist()}, m={self.m}, K_b1={self.K_b1}, u_plus={self.u_plus}"
