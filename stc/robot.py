@@ -22,7 +22,7 @@ import numpy as np
 import pinocchio as pin
 
 from stc.errors import RobotModelError
-from stc.rotations import rpy_from_quat, tool_state_into
+from stc.rotations import is_rigid, rpy_from_quat, tool_state_into
 from stc.validate import as_finite
 
 if TYPE_CHECKING:  # CasADi is imported only when the symbolic twin is built
@@ -89,14 +89,7 @@ def dh_fk(table: Sequence[DHRow], q, base=None, tool=None) -> np.ndarray:
 
 def _check_transform(field: str, T) -> np.ndarray:
     T = np.eye(4) if T is None else np.asarray(T, dtype=float)
-    R = T[:3, :3] if T.shape == (4, 4) else None
-    if (
-        R is None
-        or not np.isfinite(T).all()
-        or not np.allclose(T[3], [0, 0, 0, 1])
-        or not np.allclose(R.T @ R, np.eye(3), atol=1e-9)
-        or np.linalg.det(R) < 0
-    ):
+    if not is_rigid(T):
         raise RobotModelError(f"{field}: expected a finite 4x4 rigid transform, got {T!r}")
     return T
 

@@ -36,6 +36,7 @@ import numpy as np
 import pinocchio as pin
 
 from stc.errors import RobotModelError
+from stc.rotations import is_rigid
 
 _REVOLUTE = ("JointModelRX", "JointModelRY", "JointModelRZ", "JointModelRevoluteUnaligned")
 _PRISMATIC = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
@@ -139,14 +140,7 @@ def serial_chain(model: pin.Model, tip: str, base=None, source=None) -> Chain:
         B = data.oMf[reduced.getFrameId(base_name)].inverse()
     else:
         T = np.eye(4) if base is None else np.asarray(base, dtype=float)
-        R = T[:3, :3] if T.shape == (4, 4) else np.zeros((3, 3))
-        if (
-            T.shape != (4, 4)
-            or not np.isfinite(T).all()
-            or not np.allclose(T[-1], [0, 0, 0, 1])
-            or not np.allclose(R.T @ R, np.eye(3), atol=1e-9)
-            or np.linalg.det(R) < 0
-        ):
+        if not is_rigid(T):
             raise RobotModelError(f"base{where}: expected a frame name or a rigid 4x4 transform")
         B = pin.SE3(T)
     for j in range(1, reduced.njoints):

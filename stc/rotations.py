@@ -140,6 +140,20 @@ def roll_pitch_of(n: np.ndarray) -> np.ndarray:
     return np.array([math.atan2(-n[1], n[2]), math.asin(max(-1.0, min(1.0, n[0])))])
 
 
+def is_rigid(T) -> bool:
+    """``T`` is a finite 4x4 rigid transform: a proper rotation block (orthonormal to 1e-9,
+    ``det > 0``) and the last row ``[0, 0, 0, 1]`` (to rounding)."""
+    T = np.asarray(T, dtype=float)
+    if T.shape != (4, 4) or not np.isfinite(T).all() or not np.allclose(T[3], [0, 0, 0, 1]):
+        return False
+    return is_rotation(T[:3, :3])
+
+
+def is_rotation(R) -> bool:
+    """``R`` is a proper rotation matrix: orthonormal to 1e-9 and ``det > 0``."""
+    return bool(np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0)
+
+
 def wrap_angle(a):
     """Angles to ``[-pi, pi)``: compare angles, not numbers (roll crosses +-pi at home)."""
     return (np.asarray(a) + np.pi) % (2.0 * np.pi) - np.pi

@@ -29,6 +29,7 @@ from stc.errors import InputValueError, RobotModelError, ShapeError, StateError
 from stc.hierarchy import Task
 from stc.measurement import Measurement
 from stc.robot import Robot
+from stc.rotations import is_rotation
 from stc.tasks.base import TaskBase, gain_vector, velocity_drift_local
 from stc.validate import as_finite
 
@@ -53,8 +54,7 @@ def _mask(mask) -> np.ndarray:
 
 def _rigid(field: str, T) -> np.ndarray:
     T = as_finite(field, T, shape=(4, 4))
-    R = T[:3, :3]
-    if not (np.allclose(R.T @ R, np.eye(3), atol=1e-9) and np.linalg.det(R) > 0):
+    if not is_rotation(T[:3, :3]):
         raise InputValueError(f"{field}: the rotation block is not a rotation matrix")
     if not np.array_equal(T[3], [0.0, 0.0, 0.0, 1.0]):
         raise InputValueError(f"{field}: last row must be [0, 0, 0, 1], got {T[3].tolist()}")
