@@ -7,6 +7,9 @@ re-raised ``from exc`` so that their traceback is kept.
 
 from __future__ import annotations
 
+import importlib
+from types import ModuleType
+
 
 class StcError(Exception):
     """Base class of every error raised by stc."""
@@ -108,6 +111,15 @@ class Interrupted(StcError):
 class MissingExtra(StcError, ImportError):
     """A feature needs a package of an extra that is not installed; the message names the
     ``pip install 'stc[extra]'`` that brings it."""
+
+
+def require_extra(module: str, extra: str, feature: str) -> ModuleType:
+    """``module``, imported where a feature first needs it, or :class:`MissingExtra` saying that
+    ``feature`` needs it and which ``pip install 'stc[extra]'`` brings it."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        raise MissingExtra(f"{feature} needs {module}: pip install 'stc[{extra}]'") from exc
 
 
 class OutputNotWritable(StcError, OSError):

@@ -38,7 +38,7 @@ import numpy as np
 from sim.scenes import register_scene
 from sim.scenes.panel import CurvedPanel
 from sim.scenes.sanding import SandingConfig, SandingScene
-from stc.errors import ConfigError, MissingExtra
+from stc.errors import ConfigError, require_extra
 from stc.rotations import matrix_quat, rpy_to_matrix
 
 METHODS = ("PLANE_ICP", "ICP", "GICP")
@@ -106,13 +106,7 @@ class Registration:
 def _small_gicp():
     """small_gicp, imported where the vision scene is built: it is the ``[vision]`` extra, and
     the scene registry imports this module to learn its name whether or not it is installed."""
-    try:
-        import small_gicp
-    except ImportError as exc:
-        raise MissingExtra(
-            "the sanding_vision scene needs small_gicp (pip install 'stc[vision]')"
-        ) from exc
-    return small_gicp
+    return require_extra("small_gicp", "vision", "the sanding_vision scene")
 
 
 class PanelRegistration:

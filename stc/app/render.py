@@ -24,10 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from stc.errors import ConfigError, MissingExtra, RenderUnavailable
-
-#: what ``pip install`` brings the video writer
-RENDER_EXTRA = "pip install 'stc[render]'  (imageio, imageio-ffmpeg)"
+from stc.errors import ConfigError, RenderUnavailable, require_extra
 
 
 def gl_mujoco():
@@ -56,12 +53,8 @@ def _gl_message(exc: BaseException) -> str:
 
 
 def _writer_modules():
-    try:
-        import imageio.v2 as iio
-        import imageio_ffmpeg  # noqa: F401 - the ffmpeg plugin imageio needs for MP4
-    except ImportError as exc:
-        raise MissingExtra(f"stc render writes MP4 with imageio-ffmpeg: {RENDER_EXTRA}") from exc
-    return iio
+    require_extra("imageio_ffmpeg", "render", "stc render")  # the plugin imageio needs for MP4
+    return require_extra("imageio.v2", "render", "stc render")
 
 
 def run_config(run_dir: Path):

@@ -37,7 +37,7 @@ import json
 import math
 from pathlib import Path
 
-from stc.errors import InputValueError, MissingExtra
+from stc.errors import InputValueError, require_extra
 
 TOPICS = {
     "/joints": ("q", "qd", "qdd", "cmd", "q_norm", "qd_d"),
@@ -150,11 +150,7 @@ def merge_timing(records: list[dict], timing: list[dict], source: str) -> list[d
 
 def write_mcap(header: dict, records: list[dict], path: Path, source: str) -> dict[str, int]:
     """Write the records to ``path``; returns the number of messages per topic."""
-    try:
-        from mcap.writer import Writer
-    except ImportError as exc:
-        need = "stc export --format mcap needs mcap: pip install 'stc[export]'"
-        raise MissingExtra(need) from exc
+    Writer = require_extra("mcap.writer", "export", "stc export --format mcap").Writer
     messages = []
     schemas: dict[str, dict] = {}
     for i, record in enumerate(records):

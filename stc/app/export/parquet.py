@@ -14,21 +14,15 @@ from pathlib import Path
 
 from stc import __version__
 from stc.app.export.table import Table
-from stc.errors import MissingExtra
+from stc.errors import require_extra
 
 #: the version of the naming rule (``q[0]``, ``gains.k[2]``): a reader can check it
 NAMING = "stc-columns/1"
 
 
 def _pyarrow():
-    try:
-        import pyarrow as pa
-        import pyarrow.parquet as pq
-    except ImportError as exc:
-        raise MissingExtra(
-            "stc export --format parquet needs pyarrow: pip install 'stc[export]'"
-        ) from exc
-    return pa, pq
+    pa = require_extra("pyarrow", "export", "stc export --format parquet")
+    return pa, require_extra("pyarrow.parquet", "export", "stc export --format parquet")
 
 
 def export_metadata(table: Table) -> dict[str, str]:

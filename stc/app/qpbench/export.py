@@ -31,7 +31,7 @@ from stc.app.qpbench import record
 from stc.app.qpbench.capture import capturing_cascade
 from stc.app.run_folder import label_file
 from stc.atomic import write_json_atomic, write_text_atomic
-from stc.errors import InputValueError, MissingExtra
+from stc.errors import InputValueError, require_extra
 
 #: the delegate backend when the run's own resolver is not a cascade (pinv)
 DEFAULT_BACKEND = "daqp"
@@ -59,13 +59,7 @@ def find_recording(run_dir: Path) -> Path:
 
 
 def _qpsolvers():
-    try:
-        import qpsolvers
-    except ImportError as exc:
-        raise MissingExtra(
-            "the qpbenchmark export writes qpsolvers problems (pip install 'stc[qpbench]')"
-        ) from exc
-    return qpsolvers
+    return require_extra("qpsolvers", "qpbench", "the qpbenchmark export")
 
 
 def module_name(scenario: str) -> str:
