@@ -68,8 +68,7 @@ def _equiv(args, cfg, out: Path) -> int:
     equiv.validate()
     draws, seed, tol = equiv.draws, equiv.seed, equiv.tolerance
     forms = ("reduced", "frozen") if args.form == "both" else (args.form,)
-    bar = Progress("equiv")
-    try:
+    with Progress("equiv") as bar:
         results = run_equivalence(
             draws=draws,
             seed=seed,
@@ -79,8 +78,6 @@ def _equiv(args, cfg, out: Path) -> int:
             progress=bar,
             profile=args.profile,
         )
-    finally:
-        bar.close()
     print(format_table(results, tol))
     ok = all(passes(e, tol) for e in results.values())
     data = {
@@ -228,8 +225,7 @@ def _export_qpbenchmark(args, out: Path) -> None:
     from stc.app.progress import Progress
     from stc.app.qpbench import export_qpbenchmark
 
-    bar = Progress("qpbenchmark")
-    try:
+    with Progress("qpbenchmark") as bar:
         s = export_qpbenchmark(
             Path(args.run_dir),
             out,
@@ -240,8 +236,6 @@ def _export_qpbenchmark(args, out: Path) -> None:
             module=args.module,
             progress=bar,
         )
-    finally:
-        bar.close()
     print(
         f"{s['qps_posed']} QPs over {s['ticks_posed']} of {s['ticks']} ticks, "
         f"{s['problems']} distinct ({s['duplicates']} duplicates); "
@@ -277,12 +271,9 @@ def cmd_render(args) -> int:
         raise ConfigError("RUN_DIR", f"{args.run_dir!r} is not a `stc run` folder (no manifest)")
     out = None if args.out is None else Path(args.out)
     options = dict(label=args.label, fps=args.fps, width=args.width, height=args.height)
-    progress = Progress("render")
-    try:
-        with contextlib.nullcontext() if out is not None else locked(run_dir):  # into the folder
-            r = render_run(run_dir, out=out, camera=args.camera, progress=progress, **options)
-    finally:
-        progress.close()
+    into_folder = contextlib.nullcontext() if out is not None else locked(run_dir)
+    with Progress("render") as progress, into_folder:
+        r = render_run(run_dir, out=out, camera=args.camera, progress=progress, **options)
     print(f"wrote {r['path']}: {r['frames']} frames, {r['seconds']:.2f} s at {r['fps']:g} fps")
     return 0
 

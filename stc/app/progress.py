@@ -21,7 +21,8 @@ LINE_EVERY_S = 10.0
 
 
 class Progress:
-    """``report(done, total, note="")`` for one job; finished when ``done == total``.
+    """``report(done, total, note="")`` for one job; finished when ``done == total``, or when it
+    is closed (``with Progress(label) as bar:`` closes it whatever happens).
 
     Args:
         label: what is progressing (``"pinv"``, ``"equiv"``, ``"sweep"``).
@@ -79,6 +80,12 @@ class Progress:
         extra = f" ({note})" if note else ""
         self.stream.write(f"{self.label}: {done}/{total} ({pct:.0f} %){extra}\n")
         self.stream.flush()
+
+    def __enter__(self) -> Progress:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
 
     def close(self) -> None:
         """Stop the bar (also when the job ends early: an abort, an error)."""
