@@ -27,6 +27,7 @@ from sim.model import ArmSpec, ToolGeometry, arm_spec
 from sim.scenes.base import Scene
 from stc.errors import ConfigError, InputTypeError, ShapeError, StcError
 from stc.measurement import Command, Measurement
+from stc.robot import Robot
 from stc.robots import get_robot
 from stc.validate import as_finite, require
 
@@ -87,7 +88,16 @@ class Plant:
         self.scene = scene
         # a scene may say how its robot is built (tool length, base frame); explicit options win
         options = {**getattr(scene, "robot_options", {}), **(robot_options or {})}
-        self.robot = get_robot(scene.robot, **options)
+        if isinstance(scene.robot, Robot):  # a built robot is used as it is
+            if options:
+                raise ConfigError(
+                    "plant.robot_options",
+                    f"the scene holds a built robot {scene.robot.name!r}; options "
+                    f"{sorted(options)} apply only to a robot given by name",
+                )
+            self.robot = scene.robot
+        else:
+            self.robot = get_robot(scene.robot, **options)
         self.arm: ArmSpec = arm_spec(self.robot, self.config.tool, self.config.timestep)
         scene.build(self.arm)
         self.model = self.arm.compile()

@@ -9,6 +9,8 @@ import numpy as np
 
 from sim.model import ArmSpec
 from sim.scenes import register_scene
+from stc.errors import InputTypeError
+from stc.robot import Robot
 
 
 class Scene(Protocol):
@@ -21,7 +23,7 @@ class Scene(Protocol):
     """
 
     name: str
-    robot: str  # name for stc.robots.get_robot
+    robot: str | Robot  # a built Robot, or a name (or file path) for stc.robots.get_robot
 
     def build(self, arm: ArmSpec) -> None: ...
 
@@ -34,12 +36,18 @@ class Scene(Protocol):
 
 @register_scene("empty", config=None)
 class EmptyScene:
-    """The arm alone (for servo and kinematics tests)."""
+    """The arm alone (for servo and kinematics tests): ``robot`` is a built ``Robot`` or any
+    name ``stc.robots.get_robot`` knows (``robot_options`` then go to it, e.g. ``tip=``)."""
 
     name = "empty"
 
-    def __init__(self, robot: str):
+    def __init__(self, robot: str | Robot, robot_options: dict | None = None):
+        if not isinstance(robot, (str, Robot)):
+            raise InputTypeError(
+                f"scene.robot: expected a Robot or a robot name, got {type(robot).__name__}"
+            )
         self.robot = robot
+        self.robot_options = dict(robot_options or {})
 
     def build(self, arm: ArmSpec) -> None:
         pass
