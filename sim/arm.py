@@ -85,16 +85,21 @@ def pose(T: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return T[:3, 3].copy(), quat
 
 
-def new_arm_spec(robot: Robot, tool: ToolGeometry, timestep: float) -> ArmSpec:
-    """An empty ``MjSpec`` with the options every plant relies on, wrapped for ``robot``."""
-    spec = mujoco.MjSpec()
-    spec.modelname = robot.name
+def plant_options(spec: mujoco.MjSpec, timestep: float) -> None:
+    """The simulation options every plant relies on (also imposed on a user's MJCF file)."""
     opt = spec.option
     opt.timestep = timestep
     opt.integrator = mujoco.mjtIntegrator.mjINT_IMPLICITFAST
     opt.cone = mujoco.mjtCone.mjCONE_ELLIPTIC  # mujoco-notes: pyramidal loses sliding contact
     # never reset silently on divergence: the plant's guard raises instead (mujoco-notes)
     opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_AUTORESET)
+
+
+def new_arm_spec(robot: Robot, tool: ToolGeometry, timestep: float) -> ArmSpec:
+    """An empty ``MjSpec`` with the options every plant relies on, wrapped for ``robot``."""
+    spec = mujoco.MjSpec()
+    spec.modelname = robot.name
+    plant_options(spec, timestep)
     spec.compiler.autolimits = True
     spec.compiler.degree = False  # joint ranges are in rad (MJCF defaults to degrees)
     return ArmSpec(spec, robot, tool)

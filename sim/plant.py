@@ -24,6 +24,7 @@ import mujoco
 import numpy as np
 
 from sim.model import ArmSpec, ToolGeometry, arm_spec
+from sim.model_mjcf import mjcf_arm_spec
 from sim.scenes.base import Scene
 from stc.errors import ConfigError, InputTypeError, ShapeError, StcError
 from stc.measurement import Command, Measurement
@@ -57,6 +58,9 @@ class PlantConfig:
     ft_noise_std: float = 0.0  # N (and N m) per axis
     seed: int = 0
     tool: ToolGeometry = field(default_factory=ToolGeometry)
+    # "build": the MuJoCo arm from the robot's DH table or Pinocchio model (sim.model);
+    # "mjcf": the robot's own MJCF file as MuJoCo reads it (sim.model_mjcf)
+    arm: str = "build"
 
     def validate(self) -> PlantConfig:
         positive = ("Ts", "timestep", "bandwidth_hz", "damping_ratio", "velocity_gain")
@@ -65,6 +69,8 @@ class PlantConfig:
         ratio = self.Ts / self.timestep
         if abs(ratio - round(ratio)) > 1e-9 or round(ratio) < 1:
             raise ConfigError("plant.Ts", f"must be a whole multiple of timestep, got {self.Ts!r}")
+        if self.arm not in ("build", "mjcf"):
+            raise ConfigError("plant.arm", f"must be 'build' or 'mjcf', got {self.arm!r}")
         if self.servo not in ("position", "velocity"):
             raise ConfigError(
                 "plant.servo", f"must be 'position' or 'velocity', got {self.servo!r}"
@@ -98,7 +104,8 @@ class Plant:
             self.robot = scene.robot
         else:
             self.robot = get_robot(scene.robot, **options)
-        self.arm: ArmSpec = arm_spec(self.robot, self.config.tool, self.config.timestep)
+        build = mjcf_arm_spec if self.config.arm == "mjcf" else arm_spec
+        self.arm: ArmSpec = build(self.robot, self.config.tool, self.config.timestep)
         scene.build(self.arm)
         self.model = self.arm.compile()
         self.data = mujoco.MjData(self.model)

@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from sim.model import MIN_LINK_MASS, arm_spec
+from sim.model_mjcf import mjcf_arm_spec
 from sim.model_pinocchio import MIN_LINK_INERTIA
 from sim.plant import Plant, PlantConfig
 from sim.scenes import make_scene
@@ -161,17 +162,19 @@ def test_servo_holds_home_under_gravity(name, model_dir):
     sample = plant.read()
     # measured: 0.0 (computed torque with MuJoCo's own bias cancels gravity exactly at rest)
     assert np.abs(sample.q - robot.q_home).max() < 1e-9
-    assert np.abs(sample.wrench).max() < 1e-9
+    assert sample.wrench is not None and np.abs(sample.wrench).max() < 1e-9
 
 
 def _press(plant: Plant, speed: float, periods: int, hold: int):
-    """Move the tip along its own axis (into the plate) at ``speed``, then hold."""
+    """Move the tip along its own axis (into the plate) at ``speed``, then hold (an arm of
+    fewer than 6 joints: the tip position only)."""
     robot, Ts = plant.robot, plant.config.Ts
+    rows = 6 if robot.n >= 6 else 3
     q = plant.read().q
     for k in range(periods + hold):
-        v = np.zeros(6)
+        v = np.zeros(rows)
         v[2] = speed if k < periods else 0.0
-        qd = np.linalg.pinv(robot.jacobian(q, "tool")) @ v
+        qd = np.linalg.pinv(robot.jacobian(q, "tool")[:rows]) @ v
         q = q + Ts * qd
         plant.apply(Command("position", q, qd_ff=qd))
         plant.step()
@@ -192,6 +195,7 @@ def test_press_on_surface_reads_the_plate_force(name, model_dir):
     assert e["x_contact"][0] == 1.0 and x > 0.002
     assert fn == pytest.approx(k * x, rel=1e-6)  # the plate at rest: contact force = spring
     true = plant.contact_wrench_true()
+    assert sample.wrench is not None
     assert np.abs(sample.wrench - true).max() < 1e-6 * fn  # the F/T sensor, tared
     # the plate pushes the tool back along its own axis (-z of the tool frame), by fn
     assert sample.wrench[2] == pytest.approx(-fn, rel=1e-3)
@@ -255,3 +259,90 @@ def test_bad_robots_are_typed_errors(model_dir):
         SurfaceConfig(gap=0.0)
     with pytest.raises(ConfigError, match="scene.size"):
         SurfaceConfig(size=(0.3, 0.3))
+
+
+# an arm with a finger off the chain, the file's own actuators, sensor, keyframe and gravcomp
+GRIPPER_MJCF = """<mujoco model="gripper_arm">
+  <compiler angle="radian"/>
+  <option timestep="0.005"/>
+  <worldbody>
+    <body name="link1" pos="0 0 0.1" gravcomp="1">
+      <joint name="j1" type="hinge" axis="0 0 1" range="-2 2" damping="0.5"/>
+      <geom type="capsule" fromto="0 0 0 0 0 0.3" size="0.03" mass="1"/>
+      <body name="link2" pos="0 0 0.3" quat="0.9238795 0.3826834 0 0">
+        <joint name="j2" type="hinge" axis="0 1 0" range="-1.5 1.5"/>
+        <geom type="capsule" fromto="0 0 0 0.25 0 0" size="0.03" mass="1"/>
+        <body name="hand" pos="0.25 0 0" euler="0.3 0.2 0.1">
+          <joint name="j3" type="hinge" axis="0.6 0.8 0" range="-3 3"/>
+          <geom type="capsule" fromto="0 0 0 0.1 0 0" size="0.02" mass="0.5"/>
+          <site name="tip" pos="0.12 0.01 0" euler="0.1 0 0.2"/>
+          <body name="finger" pos="0.1 0 0">
+            <joint name="finger" type="slide" axis="0 1 0" range="0 0.04"/>
+            <geom name="finger" type="box" size="0.01 0.01 0.02" mass="0.05"/>
+          </body>
+        </body>
+      </body>
+    </body>
+  </worldbody>
+  <actuator>
+    <position name="a1" joint="j1" kp="100"/>
+    <position name="fa" joint="finger" kp="10"/>
+  </actuator>
+  <sensor><jointpos joint="j1"/></sensor>
+  <keyframe><key name="home" qpos="0 0 0 0"/></keyframe>
+</mujoco>
+"""
+
+
+@pytest.fixture
+def gripper_robot(tmp_path):
+    path = tmp_path / "gripper.xml"
+    path.write_text(GRIPPER_MJCF)
+    base = np.eye(4)
+    base[:3, :3] = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    base[:3, 3] = [0.1, -0.2, 0.3]
+    q_home = np.array([0.3, 0.5, -0.4])
+    return get_robot(str(path), tip="tip", tool=_tool(0.02), base=base, q_home=q_home)
+
+
+def test_mjcf_option_uses_the_file_with_stc_tool(gripper_robot):
+    robot = gripper_robot
+    arm = mjcf_arm_spec(robot)
+    assert (arm.tip_site, arm.ft_site, arm.tool_body) == ("stc_tip", "stc_ft", "stc_tool")
+    assert any("['finger']" in n for n in arm.notes) and any("gravcomp" in n for n in arm.notes)
+    model = arm.compile()
+    assert model.nv == 3 and model.nu == 3 and model.opt.timestep == 1e-3
+    assert mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_GEOM, "finger") >= 0  # welded, kept
+    assert model.dof_damping[0] == 0.5 and model.nkey == 0 and model.body_gravcomp.max() == 0
+    data = mujoco.MjData(model)
+    tip = _site(model, arm.tip_site)
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        q = robot.random_configuration(rng)
+        data.qpos[:] = q
+        mujoco.mj_kinematics(model, data)
+        T = robot.frame_pose(q, "tool")
+        assert np.abs(data.site_xpos[tip] - T[:3, 3]).max() < 1e-9
+        assert np.abs(data.site_xmat[tip].reshape(3, 3) - T[:3, :3]).max() < 1e-9
+
+
+def test_mjcf_option_on_the_plant_holds_and_presses(gripper_robot):
+    robot = gripper_robot
+    plant = Plant(EmptyScene(robot), PlantConfig(arm="mjcf"))
+    for _ in range(50):
+        plant.apply(Command("position", robot.q_home))
+        plant.step()
+    assert np.abs(plant.read().q - robot.q_home).max() < 1e-9
+    scene = SurfaceScene(SurfaceConfig(gap=0.005, stiffness=2000.0, damping=60.0), robot=robot)
+    plant = Plant(scene, PlantConfig(arm="mjcf", ft_filter_hz=0.0))
+    sample = _press(plant, speed=0.02, periods=20, hold=25)
+    fn = sample.extras["normal_force"][0]
+    assert sample.extras["x_contact"][0] == 1.0 and fn > 2.0
+    assert sample.wrench is not None and sample.wrench[2] == pytest.approx(-fn, rel=1e-3)
+
+
+def test_mjcf_option_errors(model_dir):
+    with pytest.raises(ConfigError, match="plant.arm"):
+        PlantConfig(arm="urdf").validate()
+    with pytest.raises(RobotModelError, match="needs a robot read from an MJCF file"):
+        mjcf_arm_spec(_robot("massless", model_dir))
