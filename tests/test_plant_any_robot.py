@@ -156,6 +156,7 @@ def test_servo_holds_home_under_gravity(name, model_dir):
     robot = _robot(name, model_dir)
     plant = Plant(EmptyScene(robot))
     assert plant.robot is robot
+    assert np.abs(plant.data.qfrc_bias).max() > 0.1  # gravity loads the joints (N m or N)
     for _ in range(50):  # 1 s
         plant.apply(Command("position", robot.q_home))
         plant.step()
@@ -255,6 +256,10 @@ def test_bad_robots_are_typed_errors(model_dir):
     robot = _robot("massless", model_dir)
     with pytest.raises(ConfigError, match="plant.robot_options.*'tool_length'"):
         Plant(EmptyScene(robot), robot_options={"tool_length": 0.1})
+    scene = make_scene("surface", {"robot": str(model_dir / "massless.urdf"), "tip": "tip"})
+    assert Plant(scene).robot.joint_names == ("turn", "slide", "wrist")
+    with pytest.raises(ConfigError, match="scene.tip"):
+        SurfaceConfig(tip=3)  # type: ignore[arg-type]
     with pytest.raises(ConfigError, match="scene.gap"):
         SurfaceConfig(gap=0.0)
     with pytest.raises(ConfigError, match="scene.size"):

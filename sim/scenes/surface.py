@@ -43,6 +43,8 @@ class SurfaceConfig:
     Attributes:
         robot: a name ``stc.robots.get_robot`` knows (the scene's ``robot=`` may instead be a
             built ``Robot``).
+        tip: the frame to control, for a robot given as a ``.urdf`` / ``.xml`` path (``get_robot``'s
+            ``tip=``); empty: the robot's default.
         gap: distance from the tip at home to the unloaded surface along the tool axis, m (> 0:
             the arm starts out of contact).
         size: plate length, width, thickness, m.
@@ -54,6 +56,7 @@ class SurfaceConfig:
     """
 
     robot: str = "panda"
+    tip: str = ""
     gap: float = 0.005
     size: tuple[float, ...] = (0.3, 0.3, 0.01)
     density: float = 1000.0
@@ -67,8 +70,9 @@ class SurfaceConfig:
     def __post_init__(self):
         require(self, "scene", ("gap", "density", "stiffness"), strict=True)
         require(self, "scene", ("damping", "friction"), strict=False)
-        if not isinstance(self.robot, str):
-            raise ConfigError("scene.robot", f"must be a robot name, got {self.robot!r}")
+        for key in ("robot", "tip"):
+            if not isinstance(getattr(self, key), str):
+                raise ConfigError(f"scene.{key}", f"must be a name, got {getattr(self, key)!r}")
         if len(self.size) != 3 or not all(math.isfinite(s) and s > 0 for s in self.size):
             raise ConfigError("scene.size", f"must be 3 lengths > 0, got {self.size!r}")
 
@@ -86,7 +90,8 @@ class SurfaceScene:
                 f"scene.robot: expected a Robot or a robot name, got {type(robot).__name__}"
             )
         self.robot = self.config.robot if robot is None else robot
-        self.robot_options: dict = {}
+        by_name = robot is None and self.config.tip
+        self.robot_options: dict = {"tip": self.config.tip} if by_name else {}
 
     def plate_frame(self, robot: Robot) -> np.ndarray:
         """World pose (4x4) of the unloaded top surface's centre: z is the normal (module doc)."""
