@@ -204,6 +204,37 @@ def test_press_on_surface_reads_the_plate_force(name, model_dir):
     assert R @ sample.wrench[:3] @ e["plate_normal"] == pytest.approx(fn, rel=1e-9)
 
 
+@pytest.mark.parametrize("name", ["sawyer", "kr6"])
+def test_surface_scene_under_a_dh_arm_by_name(name):
+    plant = Plant(SurfaceScene(SurfaceConfig(robot=name)), PlantConfig(ft_filter_hz=0.0))
+    assert plant.read().extras["tip_on_plate"] == pytest.approx([0, 0, 0.005], abs=1e-12)
+    sample = _press(plant, speed=0.02, periods=20, hold=25)
+    fn = sample.extras["normal_force"][0]
+    assert fn > 5.0 and sample.wrench is not None
+    assert sample.wrench[2] == pytest.approx(-fn, rel=1e-3)
+
+
+@needs_erd
+def test_panda_fingers_are_welded_into_its_last_link():
+    """The locked fingers and the hand weigh on joint 7: the arm's mass is the URDF's."""
+    import xml.etree.ElementTree as ET
+
+    from stc.robots import example_robots
+
+    robot = get_robot("panda")
+    model = arm_spec(robot).compile()
+    root = ET.parse(example_robots.urdf_path("panda")).getroot()
+    masses = {}
+    for link in root.iter("link"):
+        mass = link.find("inertial/mass")
+        if mass is not None:
+            masses[link.get("name")] = float(mass.get("value", "nan"))
+    moving = sum(m for name, m in masses.items() if name != "panda_link0")  # link0: the base
+    links = [mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_BODY, f"link{i}") for i in range(1, 8)]
+    assert model.nv == 7 and sum(model.body_mass[b] for b in links) == pytest.approx(moving, 1e-12)
+    assert {"panda_leftfinger", "panda_rightfinger"} <= set(masses)
+
+
 @needs_erd
 def test_surface_scene_by_name_and_config():
     scene = make_scene("surface", {"robot": "ur5", "stiffness": 8000.0})
