@@ -23,7 +23,9 @@ class Scene(Protocol):
     """
 
     name: str
-    robot: str | Robot  # a built Robot, or a name (or file path) for stc.robots.get_robot
+
+    @property  # read-only, so that a scene whose robot is always a name (a str) fits as well
+    def robot(self) -> str | Robot: ...  # a built Robot, or a name or path for get_robot
 
     def build(self, arm: ArmSpec) -> None: ...
 
