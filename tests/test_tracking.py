@@ -12,6 +12,7 @@ from stc.config import build_dataclass
 from stc.controllers import controller_classes
 from stc.errors import ConfigError
 from stc.hierarchy import Hierarchy, Level, Task
+from stc.measurement import Measurement
 from stc.papers.p003_tracking.constraints import PC_GRAD, rr_approach, tick_kinematics
 from stc.papers.p003_tracking.controller import (
     PathConditioning,
@@ -196,7 +197,10 @@ def test_qp_native_variant_poses_barrier_rows():
     assert c.native
     kin = tick_kinematics(ROBOT, Q0, P)
     B = null_space_basis(kin.J)
-    h = c._hierarchy(kin, B, np.zeros(3), np.zeros(2))
+    c.reset(Measurement(0.0, Q0, np.zeros(6)))
+    c._set_reference(kin.p, np.zeros(3))
+    h = c._hierarchy(Measurement(0.0, Q0, np.zeros(6)), kin, B, np.zeros(2))
+    assert [lv.name for lv in h.levels] == ["tracking+pc", "null_space+rr"]
     _, _, G, hv = h.levels[1].split()
     assert G.shape == (len(rr_approach(P)), 5)
     np.testing.assert_allclose(hv, -kin.sigma_rr)  # K grad^T qd <= -sigma (003 eq. (25))

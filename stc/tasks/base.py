@@ -2,8 +2,8 @@
 
 A task owns its target, gains and state (filters, derivative memory, adaptive gains). Once per
 tick, :meth:`TaskBase.compute` takes the robot and a :class:`stc.measurement.Measurement` and
-returns the task's rows as a :class:`stc.hierarchy.Task`, in **acceleration form** (the unknown
-``x`` is the joint acceleration ``qdd``):
+returns the task's rows as a :class:`stc.hierarchy.Task`, in one of two forms (:data:`FORMS`).
+In **acceleration form** (the default; the unknown ``x`` is the joint acceleration ``qdd``):
 
 - *equality* tasks of order 2 (a frame, a posture): ``J qdd = qdd_ref - Jdot qd``, from an output
   ``y(q)`` with ``J = dy/dq`` and the drift ``Jdot qd`` of ``d/dt (J qd)`` (:meth:`drift`);
@@ -16,6 +16,23 @@ returns the task's rows as a :class:`stc.hierarchy.Task`, in **acceleration form
 
 :meth:`output` returns ``y(q)`` or ``phi(q, qd)``, so that a test can check ``A`` against the
 derivative of the output by finite differences (``tests/test_tasks.py``).
+
+In **velocity form** (``form="velocity"``; the unknown ``x`` is the joint velocity ``qd``, the
+kinematic control of 003, eq. (5)) the same outputs give rows one derivative lower:
+
+- equality tasks of order 1: ``J qd = v_ref + K_p e`` (003 eq. (3), (18): the kinematic
+  controller ``pd_d = p_ref_dot + K_p (p_ref - l(q))``), no drift, ``A = dy/dq``;
+- constraint tasks of order 0: the modified constraint ``phi = sigma(q) + K grad sigma^T qd``
+  (003 eq. (17), (25)) is affine in the unknown, so the rows are ``phi <= 0`` itself,
+  ``K grad^T qd <= -sigma``: ``A = d phi / d qd`` (the same ``A`` as the acceleration form),
+  ``b = -sigma``, and ``phi(q, qd) = A qd - b``. A switching row is active while ``phi > 0`` at
+  the measured ``qd`` (``activation="violated"``: an equality resolver then holds ``phi = 0``)
+  or always (``"always"``: a barrier row that a QP-native resolver keeps as an inequality).
+
+``order`` counts the time derivatives of the output that the rows set, so a finite-difference
+test differentiates the output in ``q`` when ``order`` equals the unknown's derivative (2 for
+``qdd``, 1 for ``qd``) and in ``qd`` when it is one less. A :class:`stc.tasks.Stack` holds tasks
+of one form only.
 """
 
 from __future__ import annotations
@@ -31,6 +48,13 @@ from stc.measurement import Measurement
 from stc.robot import Robot
 from stc.validate import plain
 
+#: the forms of a task's rows: the unknown is ``qdd`` or ``qd`` (module docstring)
+FORMS = ("acceleration", "velocity")
+#: when a velocity-form switching row is on: ``phi > 0`` at the measured ``qd``, or always
+ACTIVATIONS = ("violated", "always")
+#: the derivative of ``q`` that each form solves for
+UNKNOWN_ORDER = {"acceleration": 2, "velocity": 1}
+
 
 class TaskBase(ABC):
     """A task of the library: ``compute(robot, m) -> Task`` once per tick (module docstring).
@@ -38,8 +62,8 @@ class TaskBase(ABC):
     Attributes:
         name: the task's name, given to its rows (and to its level, by :class:`Stack`).
         order: 2 for an output ``y(q)`` (rows set ``d^2 y / dt^2``), 1 for a constraint
-            ``phi(q, qd)`` (rows set ``d phi / dt``).
-        form: ``"acceleration"``: the rows' unknown is ``qdd``.
+            ``phi(q, qd)`` (rows set ``d phi / dt``); one less in velocity form.
+        form: ``"acceleration"`` (the rows' unknown is ``qdd``) or ``"velocity"`` (``qd``).
     """
 
     order: int = 2
@@ -72,6 +96,45 @@ class TaskBase(ABC):
     def __repr__(self) -> str:
         extra = self._fields()
         return f"{type(self).__name__}({self.name!r}{', ' + extra if extra else ''})"
+
+
+def check_form(task: str, form) -> str:
+    """``form`` if it is one of :data:`FORMS`, else ``InputValueError`` naming the task."""
+    if not isinstance(form, str) or form not in FORMS:
+        raise InputValueError(f"task {task!r}.form: {form!r} is not one of {list(FORMS)}")
+    return form
+
+
+def check_activation(task: str, form: str, activation) -> str:
+    """The activation of a velocity-form switching row (:data:`ACTIVATIONS`; ``None``:
+    ``"violated"``); acceleration-form rows switch on ``phi > 0`` only."""
+    if activation is None:
+        return "violated"
+    if not isinstance(activation, str) or activation not in ACTIVATIONS:
+        raise InputValueError(
+            f"task {task!r}.activation: {activation!r} is not one of {list(ACTIVATIONS)}"
+        )
+    if form != "velocity" and activation != "violated":
+        raise InputValueError(
+            f"task {task!r}.activation: {activation!r} needs form='velocity' (acceleration-form "
+            "rows switch on while phi > 0)"
+        )
+    return activation
+
+
+def required_gain(task: str, field: str, form: str, value, allow_zero: bool = False):
+    """A switching gain (``u+``): required in acceleration form; velocity-form rows have
+    none (``phi <= 0`` is posed directly), so there it must be ``None``."""
+    if form == "velocity":
+        if value is not None:
+            raise InputValueError(
+                f"task {task!r}.{field}: velocity-form rows pose phi <= 0 and take no gain, "
+                f"got {value!r}"
+            )
+        return None
+    if value is None:
+        raise InputValueError(f"task {task!r}.{field}: required in acceleration form")
+    return positive_number(f"task {task!r}.{field}", value, allow_zero=allow_zero)
 
 
 def gain_vector(field: str, value, size: int | None = None, positive: bool = False) -> np.ndarray:

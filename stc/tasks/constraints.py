@@ -11,7 +11,8 @@
   (18)), a switching row.
 - :class:`PlaneTask`: half-spaces ``n_k^T p <= c_k`` on a frame's origin, 003's canvas planes
   (eq. (32)-(35)) in the form of 003 eq. (25): ``phi_k = sigma_k + K n_k^T J_v qd``, switching
-  rows ``K n_k^T J_v qdd = -u+`` (002 eq. (17)).
+  rows ``K n_k^T J_v qdd = -u+`` (002 eq. (17)); in velocity form ``phi_k <= 0`` on the
+  commanded ``qd``, ``K n_k^T J_v qd <= -sigma_k`` (003 eq. (17), :mod:`stc.tasks.velocity`).
 
 The maths is :mod:`stc.tasks.geometry`'s (which the 002 controller uses too).
 """
@@ -30,8 +31,16 @@ from stc.measurement import Measurement
 from stc.robot import Robot
 from stc.rotations import quat_matrix
 from stc.smc import equality_smc_task, inequality_smc_task
-from stc.tasks.base import TaskBase, gain_vector, positive_number
+from stc.tasks.base import (
+    TaskBase,
+    check_activation,
+    check_form,
+    gain_vector,
+    positive_number,
+    required_gain,
+)
 from stc.tasks.geometry import PC_GRAD, approach_constraint, boundary_constraint
+from stc.tasks.velocity import velocity_constraint_task
 from stc.validate import as_finite
 
 H_ROWS_000 = (2, 3, 4)  # 000 eq. (26): F_z, tau_alpha, tau_beta of [F; tau], z, wx, wy of [v; w]
@@ -255,15 +264,30 @@ class PlaneTask(TaskBase):
         normals: ``(k, 3)`` outward normals (world).
         offsets: ``(k,)`` the ``c_k``, m.
         K: s (> 0), 003 eq. (25).
-        u_plus: the rows' gain (>= 0).
+        u_plus: the rows' gain (>= 0); ``None`` in velocity form.
         frame: the constrained point.
         name: defaults to ``"planes"``.
+        form: ``"acceleration"`` or ``"velocity"`` (``K n_k^T J_v qd <= -sigma_k``).
+        activation: velocity form: ``"violated"`` (default) or ``"always"``.
     """
 
     order = 1
 
-    def __init__(self, normals, offsets, K, u_plus, frame="tool", name="planes"):
+    def __init__(
+        self,
+        normals,
+        offsets,
+        K,
+        u_plus=None,
+        frame="tool",
+        name="planes",
+        form="acceleration",
+        activation=None,
+    ):
         super().__init__(name)
+        self.form = check_form(name, form)
+        self.order = 1 if form == "acceleration" else 0
+        self.activation = check_activation(name, form, activation)
         self.normals = as_finite(f"task {name!r}.normals", normals, ndim=2)
         k = self.normals.shape[0]
         if self.normals.shape[1] != 3 or k == 0:
@@ -272,30 +296,49 @@ class PlaneTask(TaskBase):
             )
         self.offsets = as_finite(f"task {name!r}.offsets", offsets, shape=(k,))
         self.K = positive_number(f"task {name!r}.K", K)
-        self.u_plus = positive_number(f"task {name!r}.u_plus", u_plus, allow_zero=True)
+        self.u_plus = required_gain(name, "u_plus", form, u_plus, allow_zero=True)
         self.frame = frame
         self.phi = np.full(k, -np.inf)
+        self.sigma = np.full(k, -np.inf)
 
     @classmethod
-    def canvas(cls, y_a, y_b, z_c, z_d, K, u_plus, frame="tool", name="canvas"):
+    def canvas(
+        cls,
+        y_a,
+        y_b,
+        z_c,
+        z_d,
+        K,
+        u_plus=None,
+        frame="tool",
+        name="canvas",
+        form="acceleration",
+        activation=None,
+    ):
         """003's four planes (003 eq. (32)-(35)), ``sigma <= 0`` in 003's signs:
         ``sigma_a = y - y_a``, ``sigma_b = -(y - y_b)``, ``sigma_c = z - z_c``,
         ``sigma_d = -(z - z_d)`` (so ``y_b <= y <= y_a``, ``z_d <= z <= z_c``), with the
         gradients :data:`stc.tasks.geometry.PC_GRAD`."""
-        return cls(PC_GRAD, [y_a, -y_b, z_c, -z_d], K, u_plus, frame, name)
+        return cls(PC_GRAD, [y_a, -y_b, z_c, -z_d], K, u_plus, frame, name, form, activation)
 
     def _rows(self, robot: Robot, m: Measurement):
         p = robot.position(m.q, self.frame)
         G = self.normals @ robot.frame_jacobian(m.q, self.frame, "world")[:3]
         sigma = self.normals @ p - self.offsets  # 003 eq. (32)-(35) for PC_GRAD
-        return sigma + self.K * (G @ m.qd), self.K * G  # 003 eq. (25)
+        return sigma + self.K * (G @ m.qd), self.K * G, sigma  # 003 eq. (25)
 
     def compute(self, robot: Robot, m: Measurement) -> Task:
-        self.phi, A = self._rows(robot, m)
+        self.phi, A, self.sigma = self._rows(robot, m)
+        if self.form == "velocity":  # phi <= 0 on the commanded qd (003 eq. (17))
+            return velocity_constraint_task(A, self.sigma, self.phi, self.activation, self.name)
         return inequality_smc_task(A, self.phi, self.u_plus, self.name)  # 002 eq. (17)
 
     def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
         return self._rows(robot, m)[0]
 
     def _fields(self) -> str:
-        return f"planes={len(self.offsets)}, K={self.K}, u_plus={self.u_plus}, frame={self.frame!r}"
+        form = f", form={self.form!r}" if self.form != "acceleration" else ""
+        return (
+            f"planes={len(self.offsets)}, K={self.K}, u_plus={self.u_plus}, "
+            f"frame={self.frame!r}{form}"
+        )

@@ -1,4 +1,5 @@
-"""Equality tasks of order 2, in acceleration form: a frame's pose and the joint posture.
+"""Equality tasks of order 2, in acceleration form: a frame's pose and the joint posture
+(:class:`FrameTask` also in velocity form, of order 1).
 
 :class:`FrameTask` (the tracking level of 000 eq. (29)-(30), with the log-map orientation error
 and the geometric Jacobian instead of the paper's roll-pitch-yaw and analytic Jacobian):
@@ -16,6 +17,10 @@ The mask then selects rows in those axes (``"position"``: 0-2, ``"orientation"``
 target ``d/dt e_R = omega_ref - omega`` to first order, so the error dynamics are
 ``e_dd + K_d e_d + K_p e = 0`` there.
 
+With ``form="velocity"`` (the kinematic controller of 003, eq. (3), (18)) the unknown is ``qd``
+and the rows are ``J qd = v_ref + K_p e`` (:meth:`FrameTask.velocity_rows`), in the axes of
+``reference``; near the target ``e_d + K_p e = 0``.
+
 :class:`PostureTask` (000 eq. (31)): ``I qdd = K_p (q_t - q) - K_d qd``, ``q_t`` the robot's
 ``q_home`` unless a target is set.
 """
@@ -30,7 +35,7 @@ from stc.hierarchy import Task
 from stc.measurement import Measurement
 from stc.robot import Robot
 from stc.rotations import is_rotation
-from stc.tasks.base import TaskBase, gain_vector, velocity_drift_local
+from stc.tasks.base import TaskBase, check_form, gain_vector, velocity_drift_local
 from stc.validate import as_finite
 
 MASKS = {"position": (True,) * 3 + (False,) * 3, "orientation": (False,) * 3 + (True,) * 3}
@@ -67,26 +72,44 @@ class FrameTask(TaskBase):
     Args:
         frame: a frame of the robot (``robot.frames``), checked at the first ``compute``.
         kp: stiffness gain, 1/s^2, scalar or per row of ``[x y z rx ry rz]`` (world axes).
-        kd: damping gain, 1/s, scalar or 6.
+        kd: damping gain, 1/s, scalar or 6 (acceleration form; ``None`` in velocity form).
         mask: ``None`` (six rows), ``"position"``, ``"orientation"`` or 6 booleans, in the axes
             of ``reference``.
         reference: ``"world"`` (world-aligned axes at the frame origin) or ``"local"`` (the
             frame's axes): the axes of the rows.
         target: the target pose (4x4), or ``None`` until :meth:`set_target`.
         name: defaults to ``frame``.
+        form: ``"acceleration"`` (000 eq. (29)-(30)) or ``"velocity"`` (003 eq. (3), (18);
+            ``kp`` in 1/s).
     """
 
     order = 2
 
-    def __init__(self, frame: str, kp, kd, mask=None, reference="world", target=None, name=None):
+    def __init__(
+        self,
+        frame: str,
+        kp,
+        kd=None,
+        mask=None,
+        reference="world",
+        target=None,
+        name=None,
+        form="acceleration",
+    ):
         super().__init__(name if name is not None else str(frame))
+        self.form = check_form(self.name, form)
+        self.order = 2 if form == "acceleration" else 1
+        if (kd is None) != (form == "velocity"):
+            raise InputValueError(
+                f"task {self.name!r}.kd: {'required' if kd is None else 'unused'} in {form} form"
+            )
         if not isinstance(frame, str):
             raise RobotModelError(f"FrameTask frame: expected a frame name, got {frame!r}")
         if reference not in REFERENCES:
             raise InputValueError(f"FrameTask reference: {reference!r} is not one of {REFERENCES}")
         self.frame, self.reference = frame, reference
         self.kp = gain_vector(f"task {self.name!r}.kp", kp, 6)
-        self.kd = gain_vector(f"task {self.name!r}.kd", kd, 6)
+        self.kd = np.zeros(6) if kd is None else gain_vector(f"task {self.name!r}.kd", kd, 6)
         self.mask = _mask(mask)
         self.rows = np.flatnonzero(self.mask)
         self.target: np.ndarray | None = None
@@ -120,7 +143,10 @@ class FrameTask(TaskBase):
         return np.concatenate([self.target[:3, 3] - T[:3, 3], e_R])
 
     def compute(self, robot: Robot, m: Measurement) -> Task:
-        """``A = J[rows]``, ``b = (a_c - Jdot qd)[rows]`` (000 eq. (29)-(30)), acceleration form."""
+        """``A = J[rows]``, ``b = (a_c - Jdot qd)[rows]`` (000 eq. (29)-(30)), acceleration form;
+        :meth:`velocity_rows` in velocity form."""
+        if self.form == "velocity":
+            return self.velocity_rows(robot, m)
         e = self.error(robot, m.q)
         Jw = robot.frame_jacobian(m.q, self.frame, "world")
         drift_w = robot.frame_jdot_qd(m.q, m.qd, self.frame)
@@ -134,8 +160,24 @@ class FrameTask(TaskBase):
             b = np.concatenate([R.T @ r[:3], R.T @ r[3:]])
         return Task(A[self.rows], b[self.rows], self.name)
 
-    def drift(self, robot: Robot, m: Measurement) -> np.ndarray:
-        """``d/dt (J qd) - J qdd`` of the rows: ``Jdot_w qd``, or its local reading."""
+    def velocity_rows(self, robot: Robot, m: Measurement) -> Task:
+        """Velocity form: ``A = J[rows]``, ``b = (v_ref + K_p e)[rows]`` (003 eq. (3), (18):
+        ``pd_d = p_ref_dot + K_p (p_ref - l(q))``), world axes or the frame's."""
+        e = self.error(robot, m.q)
+        v_c = self.v_ref + self.kp * e  # 003 eq. (18)
+        if self.reference == "world":
+            A, b = robot.frame_jacobian(m.q, self.frame, "world"), v_c
+        else:  # the same equations in the frame's axes: R^T per 3-block
+            R = robot.frame_pose(m.q, self.frame)[:3, :3]
+            A = robot.frame_jacobian(m.q, self.frame, "local")
+            b = np.concatenate([R.T @ v_c[:3], R.T @ v_c[3:]])
+        return Task(A[self.rows], b[self.rows], self.name)
+
+    def drift(self, robot: Robot, m: Measurement) -> np.ndarray | None:
+        """``d/dt (J qd) - J qdd`` of the rows: ``Jdot_w qd``, or its local reading; ``None``
+        in velocity form (``J qd`` is ``dy/dt`` itself)."""
+        if self.form == "velocity":
+            return None
         if self.reference == "world":
             return robot.frame_jdot_qd(m.q, m.qd, self.frame)[self.rows]
         return velocity_drift_local(robot, m.q, m.qd, self.frame)[1][self.rows]
@@ -157,6 +199,7 @@ class FrameTask(TaskBase):
         return (
             f"frame={self.frame!r}, kp={self.kp.tolist()}, kd={self.kd.tolist()}, rows={rows!r}, "
             f"reference={self.reference!r}, target={'set' if self.target is not None else None}"
+            + (f", form={self.form!r}" if self.form != "acceleration" else "")
         )
 
 

@@ -1,4 +1,5 @@
-"""Joint position and speed limits as sliding-mode switching rows, in acceleration form.
+"""Joint position and speed limits as sliding-mode switching rows, in acceleration form (and
+the position limits in velocity form).
 
 A limit ``sigma(q, qd) <= 0`` becomes the modified constraint ``phi = sigma + K sigma_dot`` of
 003 eq. (25) (002 eq. (10) is the same form), which the switching row drives back while it is
@@ -11,6 +12,9 @@ violated: ``L_g phi qdd = -u+`` with activation ``pos(phi)`` (002 eq. (9), (17);
 - :class:`JointSpeedLimitTask`: ``sigma = |qd_i| - s qd_max,i`` (003 eq. (12), per joint as in
   003 section 7.1.1's split form), of relative degree one in ``qdd``: ``phi = sigma`` (``K = 0``
   in eq. (25)) and ``L_g phi = sign(qd_i) e_i``. ``n`` rows.
+
+In velocity form (:mod:`stc.tasks.velocity`) :class:`JointLimitTask` poses ``phi <= 0`` on the
+commanded ``qd`` (003 eq. (25)): ``K qd_i <= -sigma_u``, ``-K qd_i <= -sigma_l``.
 """
 
 from __future__ import annotations
@@ -22,7 +26,15 @@ from stc.hierarchy import Task
 from stc.measurement import Measurement
 from stc.robot import Robot
 from stc.smc import inequality_smc_task
-from stc.tasks.base import TaskBase, gain_vector, positive_number
+from stc.tasks.base import (
+    TaskBase,
+    check_activation,
+    check_form,
+    gain_vector,
+    positive_number,
+    required_gain,
+)
+from stc.tasks.velocity import velocity_constraint_task
 
 
 def _per_joint(field: str, v: np.ndarray, n: int) -> np.ndarray:
@@ -36,20 +48,42 @@ class JointLimitTask(TaskBase):
 
     Args:
         margin: rad (or m), scalar or per joint, ``>= 0``: the rows act from ``q_max - margin``.
-        gain: ``u+`` of the rows, rad/s^2 times ``K`` (``K qdd_i = -u+`` while active).
+        gain: ``u+`` of the rows, rad/s^2 times ``K`` (``K qdd_i = -u+`` while active);
+            ``None`` in velocity form.
         K: s, ``> 0``: the approach horizon of 003 eq. (25), the allowed speed towards a limit
             being ``-sigma / K``.
         name: defaults to ``"joint_limits"``.
+        form: ``"acceleration"`` or ``"velocity"`` (``K qd_i <= -sigma_u``, 003 eq. (25)).
+        activation: velocity form: ``"violated"`` (default) or ``"always"``
+            (:mod:`stc.tasks.velocity`).
     """
 
     order = 1
 
-    def __init__(self, margin, gain, K: float = 0.5, name: str = "joint_limits"):
+    def __init__(
+        self,
+        margin,
+        gain=None,
+        K: float = 0.5,
+        name: str = "joint_limits",
+        form: str = "acceleration",
+        activation: str | None = None,
+    ):
         super().__init__(name)
+        self.form = check_form(name, form)
+        self.order = 1 if form == "acceleration" else 0
+        self.activation = check_activation(name, form, activation)
         self.margin = gain_vector(f"task {name!r}.margin", margin)
-        self.gain = positive_number(f"task {name!r}.gain", gain)
+        self.gain = required_gain(name, "gain", form, gain)
         self.K = positive_number(f"task {name!r}.K", K)
         self.phi: np.ndarray | None = None  # last value, for a log
+
+    def sigma(self, robot: Robot, m: Measurement) -> np.ndarray:
+        """``sigma = [sigma_u; sigma_l]``, ``-inf`` without a limit."""
+        margin = _per_joint(f"task {self.name!r}.margin", self.margin, robot.n)
+        with np.errstate(invalid="ignore"):
+            sigma = np.concatenate([m.q - (robot.upper - margin), (robot.lower + margin) - m.q])
+        return np.where(np.isfinite(sigma), sigma, -np.inf)
 
     def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
         """``phi = [phi_u; phi_l]`` (003 eq. (25) on the limits); ``-inf`` without a limit."""
@@ -63,12 +97,16 @@ class JointLimitTask(TaskBase):
     def compute(self, robot: Robot, m: Measurement) -> Task:
         self.phi = self.output(robot, m)
         eye = self.K * np.eye(robot.n)
-        return inequality_smc_task(
-            np.vstack([eye, -eye]), self.phi, self.gain, self.name
-        )  # 002 eq. (17)
+        A = np.vstack([eye, -eye])  # L_g phi = d phi / d qd
+        if self.form == "velocity":  # phi <= 0 on the commanded qd (003 eq. (25))
+            return velocity_constraint_task(
+                A, self.sigma(robot, m), self.phi, self.activation, self.name
+            )
+        return inequality_smc_task(A, self.phi, self.gain, self.name)  # 002 eq. (17)
 
     def _fields(self) -> str:
-        return f"margin={self.margin.tolist()}, gain={self.gain}, K={self.K}"
+        form = f", form={self.form!r}" if self.form != "acceleration" else ""
+        return f"margin={self.margin.tolist()}, gain={self.gain}, K={self.K}{form}"
 
 
 class JointSpeedLimitTask(TaskBase):

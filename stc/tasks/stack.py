@@ -4,8 +4,10 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
+import numpy as np
+
 from stc.errors import InputTypeError, InputValueError
-from stc.hierarchy import Hierarchy, Level
+from stc.hierarchy import Hierarchy, Level, Task
 from stc.measurement import Measurement
 from stc.robot import Robot
 from stc.tasks.base import TaskBase
@@ -14,12 +16,19 @@ from stc.tasks.base import TaskBase
 class Stack:
     """``Stack([[task, task], [task], ...])``: levels in priority order, index 0 the highest.
 
-    :meth:`hierarchy` computes every task's rows for this tick (acceleration form, the unknown
-    ``qdd``) and returns the :class:`stc.hierarchy.Hierarchy` any resolver solves; each level is
-    named from its tasks' names (``"frame+posture"``). Task names must be unique.
+    :meth:`hierarchy` computes every task's rows for this tick and returns the
+    :class:`stc.hierarchy.Hierarchy` any resolver solves; each level is named from its tasks'
+    names (``"frame+posture"``). Task names must be unique, and all tasks share one form
+    (:attr:`form`: the unknown is ``qdd`` or ``qd``, :mod:`stc.tasks.base`).
+
+    Args:
+        levels: lists of tasks, the highest priority first.
+        joints: the driven joints (indices, increasing): the unknown holds only their
+            accelerations (velocities), the other joints being held (``qdd = 0``, ``qd = 0``),
+            so every task's ``A`` keeps these columns. ``None``: every joint.
     """
 
-    def __init__(self, levels: Sequence[Sequence[TaskBase]]):
+    def __init__(self, levels: Sequence[Sequence[TaskBase]], joints: Sequence[int] | None = None):
         if isinstance(levels, (str, TaskBase)) or not isinstance(levels, Sequence):
             raise InputTypeError(
                 f"Stack: expected a list of lists of tasks, got {type(levels).__name__}"
@@ -44,6 +53,45 @@ class Stack:
         dup = sorted({n for n in names if names.count(n) > 1})
         if dup:
             raise InputValueError(f"Stack: task names must be unique, repeated: {dup}")
+        forms: dict[str, list[str]] = {}
+        for t in self.tasks:
+            forms.setdefault(t.form, []).append(t.name)
+        if len(forms) > 1:
+            raise InputValueError(
+                "Stack: all tasks must share one form (the unknown qdd or qd); got "
+                + ", ".join(f"{f}: {names}" for f, names in forms.items())
+            )
+        self.form: str = next(iter(forms))
+        self.joints = self._joints(joints)
+        self._last_joint = -1 if joints is None else int(list(joints)[-1])
+
+    @staticmethod
+    def _joints(joints) -> slice | np.ndarray | None:
+        if joints is None:
+            return None
+        try:
+            idx = [int(j) for j in joints]
+        except (TypeError, ValueError):
+            raise InputTypeError(f"Stack joints: expected joint indices, got {joints!r}") from None
+        if not idx or idx[0] < 0 or any(b <= a for a, b in zip(idx, idx[1:], strict=False)):
+            raise InputValueError(
+                f"Stack joints: expected increasing indices >= 0, got {list(joints)!r}"
+            )
+        if idx == list(range(idx[0], idx[-1] + 1)):
+            return slice(idx[0], idx[-1] + 1)  # a view of each A, no copy
+        return np.array(idx)
+
+    def _driven(self, task: Task, robot: Robot) -> Task:
+        """``task`` restricted to the columns of the driven joints."""
+        if task.n != robot.n:
+            raise InputValueError(
+                f"Stack: task {task.name!r} has {task.n} columns, the robot {robot.n} joints"
+            )
+        if self._last_joint >= robot.n:
+            raise InputValueError(
+                f"Stack joints: joint {self._last_joint} of a robot with {robot.n} joints"
+            )
+        return Task(task.A[:, self.joints], task.b, task.name, switching=task.switching)
 
     @property
     def tasks(self) -> list[TaskBase]:
@@ -56,10 +104,21 @@ class Stack:
         raise KeyError(name)
 
     def hierarchy(self, robot: Robot, m: Measurement) -> Hierarchy:
-        """This tick's hierarchy: every task's rows, one level per list."""
+        """This tick's hierarchy: every task's rows, one level per list (the columns of
+        ``joints`` only, if given)."""
+        if self.joints is None:
+            return Hierarchy(
+                [
+                    Level([t.compute(robot, m) for t in lv], name="+".join(t.name for t in lv))
+                    for lv in self.levels
+                ]
+            )
         return Hierarchy(
             [
-                Level([t.compute(robot, m) for t in lv], name="+".join(t.name for t in lv))
+                Level(
+                    [self._driven(t.compute(robot, m), robot) for t in lv],
+                    name="+".join(t.name for t in lv),
+                )
                 for lv in self.levels
             ]
         )
@@ -70,8 +129,10 @@ class Stack:
             t.reset()
 
     def __repr__(self) -> str:
+        extra = "" if self.form == "acceleration" else f", form={self.form!r}"
         return (
             "Stack("
             + ", ".join("[" + ", ".join(t.name for t in lv) + "]" for lv in self.levels)
+            + extra
             + ")"
         )

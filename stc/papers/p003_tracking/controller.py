@@ -14,12 +14,20 @@ difference of pseudo-code line 7. Eq. (5) is the hierarchy ``J qd = pd_d`` over
 ``B^T qd = b`` (``B`` an orthonormal basis of the null space of ``J``) given to the resolver; its
 answer ``x = qd_d`` is the velocity command. The pinv resolver gives eq. (5) exactly.
 
+The rows come from a :class:`stc.tasks.Stack` of velocity-form tasks over the driven joints:
+the tracking level is a :class:`stc.tasks.FrameTask` on the tool point (``mask="position"``,
+``form="velocity"``: ``J qd = p*_ref_dot + K_p (p*_ref - l(q))``, line 8, eq. (18)) with the
+target ``p*_ref`` and its rate, the null-space level 003's own
+:class:`~stc.papers.p003_tracking.tasks.NullSpaceTask` with the RRS's ``b``.
+
 QP-native variant (a different controller, compared, not claimed equal): when the resolver poses
 switching rows natively (its ``qp_native``, e.g. ``cascade:daqp:native``) the PC and RR
 constraints are control-barrier rows of the QPs instead of the PCA and RRS:
 ``K grad^T qd <= -sigma`` (``phi <= 0`` of 003 eq. (17), (25) on the commanded velocity), the PC
 rows on the robot's point at level 1 (the tracking objective is kept as well as they allow), the
-RR rows at level 2 (within the null space). The SAA is kept.
+RR rows at level 2 (within the null space). The SAA is kept. The PC rows are a velocity-form
+:class:`stc.tasks.PlaneTask` (003's canvas, ``activation="always"``), the RR rows 003's
+:class:`~stc.papers.p003_tracking.tasks.RedundancyBarrierTask`.
 """
 
 from __future__ import annotations
@@ -29,7 +37,7 @@ import numpy as np
 from stc.controllers import register_controller
 from stc.controllers.base import solution_info
 from stc.errors import ConfigError
-from stc.hierarchy import Hierarchy, Level, Resolver, Status, Task
+from stc.hierarchy import Hierarchy, Resolver, Status
 from stc.measurement import Command, Measurement
 from stc.papers.p003_tracking.constraints import PC_GRAD, rr_approach, rr_names, tick_kinematics
 from stc.papers.p003_tracking.params import TrackingParams, flower_reference
@@ -38,7 +46,9 @@ from stc.papers.p003_tracking.sm import (
     RedundancyResolution,
     SpeedAutoRegulation,
 )
+from stc.papers.p003_tracking.tasks import NullSpaceTask, RedundancyBarrierTask
 from stc.robot import Robot
+from stc.tasks import FrameTask, PlaneTask, Stack
 
 TASK_DIM = 3  # the tracked point [x y z] (003 section 7): m = 3, redundancy n - m
 
@@ -86,6 +96,21 @@ class Tracking:
         self.rrs = RedundancyResolution(params, self.T, self.K_rr, n - TASK_DIM)
         self.rr_names = rr_names(n)
         self.info: dict = {}
+        self.track = FrameTask(  # line 8, 003 eq. (18): on the tracked (tool) point
+            "tool", kp=params.K_p, mask="position", form="velocity", name="tracking"
+        )
+        self.null = NullSpaceTask("null_space")  # 003 eq. (5), second level
+        levels = [[self.track], [self.null]]
+        if self.native:  # the barrier rows of 003 eq. (17), (25)
+            P = params
+            self.pc = PlaneTask.canvas(
+                P.y_a, P.y_b, P.z_c, P.z_d, K=P.K_pc, form="velocity", activation="always",
+                name="pc",
+            )  # fmt: skip
+            self.rr = RedundancyBarrierTask(self.K_rr, "rr")
+            levels = [[self.track, self.pc], [self.null, self.rr]]
+        self.stack = Stack(levels, joints=range(n))  # joint 6 held (003 section 7)
+        self._target = np.eye(4)  # p*_ref as a pose; the orientation rows are masked out
 
     @property
     def initial_q(self) -> np.ndarray:
@@ -102,19 +127,22 @@ class Tracking:
         self.p_star_dot = np.zeros(3)
         self.qd_d = np.zeros(self.n)
         self.B: np.ndarray | None = None
+        self.stack.reset()
 
-    def _hierarchy(self, kin, B, pd_d, b) -> Hierarchy:
-        """003 eq. (5) as two levels; the QP-native variant adds the barrier rows."""
-        track = Task(kin.J, pd_d, "tracking")
-        null = Task(B.T, b, "null_space")
-        if not self.native:
-            return Hierarchy([Level([track]), Level([null])])
-        P, always = self.p, np.ones(len(PC_GRAD))
-        G_pc = P.K_pc * (PC_GRAD @ kin.J)  # phi_PC <= 0 on the robot's point (003 eq. (17))
-        pc = Task(G_pc, -self.pca.sigma(kin.p), "pc", switching=always)
-        G_rr = self.K_rr[:, None] * kin.grad_rr  # phi_RR <= 0 (003 eq. (25))
-        rr = Task(G_rr, -kin.sigma_rr, "rr", switching=np.ones(len(self.K_rr)))
-        return Hierarchy([Level([track, pc]), Level([null, rr])])
+    def _hierarchy(self, m: Measurement, kin, B, b) -> Hierarchy:
+        """003 eq. (5) as two levels from the stack; the QP-native variant adds the barrier
+        rows. The tracking target (``p*_ref`` and its rate) is set before."""
+        self.null.set(B, b)
+        if self.native:
+            self.rr.set(kin.sigma_rr, kin.grad_rr)
+        return self.stack.hierarchy(self.robot, m)
+
+    def _set_reference(self, p_star: np.ndarray, p_star_dot: np.ndarray) -> None:
+        """The tracking task's target: ``p*_ref`` at rest in orientation, rate ``p*_ref_dot``."""
+        self._target[:3, 3] = p_star
+        v = np.zeros(6)
+        v[:3] = p_star_dot
+        self.track.set_target(self._target, velocity=v)
 
     def step(self, m: Measurement) -> Command:
         P, n, T = self.p, self.n, self.T
@@ -138,14 +166,16 @@ class Tracking:
                 pc_hits += self.pca.active
             self.p_star_dot = (self.p_star - prev) / T  # line 7
             sigma_star_max = np.maximum(sigma_star_max, self.pca.sigma(self.p_star))
-            pd_d = self.p_star_dot + P.K_p * (self.p_star - kin.p)  # line 8
+            self._set_reference(self.p_star, self.p_star_dot)  # line 8 (the tracking task's)
             qd_rr = m.qd[:n] if P.rr_velocity == "measured" else self.qd_d
             if self.native:
                 b = np.zeros(n - TASK_DIM)  # b_c = 0 (003 section 7.3 ii)
             else:
                 b = self.rrs.step(kin.sigma_rr, kin.grad_rr, qd_rr, B)  # line 9
                 rr_hits += self.rrs.active
-            sol = self.resolver.solve(self._hierarchy(kin, B, pd_d, b))  # line 10, eq. (5)
+            h = self._hierarchy(m, kin, B, b)
+            pd_d = h.levels[0].tasks[0].b  # line 8, 003 eq. (18): J qd = pd_d
+            sol = self.resolver.solve(h)  # line 10, eq. (5)
             solve_s += sol.solve_time_s
             if sol.found:
                 self.qd_d = sol.x

@@ -1,0 +1,104 @@
+"""003's own rows as velocity-form tasks of :mod:`stc.tasks`, for a :class:`stc.tasks.Stack`.
+
+- :class:`NullSpaceTask`: the second level of eq. (5), ``B^T qd = b``: the RRS's performance
+  vector ``b`` (eq. (26)) in the coordinates of the null-space basis ``B`` of ``J``. The pseudo-
+  inverse of the two levels is ``qd = J^+ pd_d + B b`` (eq. (5)), since ``B`` is orthonormal
+  and spans the null space of the first level.
+- :class:`RedundancyBarrierTask`: the RR constraints of eq. (36)-(39) as the velocity-form
+  barrier rows ``K_RR grad^T qd <= -sigma_RR`` (``phi_RR <= 0`` of eq. (25) on the commanded
+  velocity), for the QP-native variant; their values and gradients are 003's
+  (:func:`stc.papers.p003_tracking.constraints.tick_kinematics`, once per robot period).
+
+Both are set by the controller before each solve (``set``), computed by the stack, and give
+``robot.n`` columns like every library task (the stack keeps the driven joints' columns).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from stc.errors import StateError
+from stc.hierarchy import Task
+from stc.measurement import Measurement
+from stc.robot import Robot
+from stc.tasks.base import TaskBase
+from stc.tasks.velocity import velocity_constraint_task
+
+
+def _columns(A: np.ndarray, n: int) -> np.ndarray:
+    """``A`` over the first joints, padded with zero columns to the robot's ``n``."""
+    if A.shape[1] == n:
+        return A
+    out = np.zeros((A.shape[0], n))
+    out[:, : A.shape[1]] = A
+    return out
+
+
+class NullSpaceTask(TaskBase):
+    """003 eq. (5), second level: ``B^T qd = b`` (module docstring); order 0, velocity form."""
+
+    form = "velocity"
+    order = 0
+
+    def __init__(self, name: str = "null_space"):
+        super().__init__(name)
+        self.B: np.ndarray | None = None
+        self.b: np.ndarray | None = None
+
+    def set(self, B: np.ndarray, b: np.ndarray) -> None:
+        """The basis ``(n_driven, n - m)`` and the performance vector ``(n - m,)``."""
+        self.B, self.b = B, b
+
+    def _basis(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.B is None or self.b is None:
+            raise StateError(f"task {self.name!r}: no basis; call set(B, b) first")
+        return self.B, self.b
+
+    def compute(self, robot: Robot, m: Measurement) -> Task:
+        B, b = self._basis()
+        return Task(_columns(B.T, robot.n), b, self.name)  # 003 eq. (5)
+
+    def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
+        """``B^T qd``, the null-space coordinates of the driven joints' velocity."""
+        B, _ = self._basis()
+        return B.T @ m.qd[: B.shape[0]]
+
+    def reset(self) -> None:
+        self.B = self.b = None
+
+
+class RedundancyBarrierTask(TaskBase):
+    """003 eq. (25) on the commanded ``qd``: ``K_RR grad^T qd <= -sigma_RR``, every row always
+    posed (a barrier row; module docstring). Order 0, velocity form."""
+
+    form = "velocity"
+    order = 0
+
+    def __init__(self, K: np.ndarray, name: str = "rr"):
+        super().__init__(name)
+        self.K = np.asarray(K, dtype=float)
+        self.sigma: np.ndarray | None = None
+        self.grad: np.ndarray | None = None
+
+    def set(self, sigma: np.ndarray, grad: np.ndarray) -> None:
+        """003's ``sigma_RR`` and their gradients ``(rows, n_driven)`` at this ``q``."""
+        self.sigma, self.grad = sigma, grad
+
+    def _rows(self) -> tuple[np.ndarray, np.ndarray]:
+        if self.sigma is None or self.grad is None:
+            raise StateError(f"task {self.name!r}: no constraints; call set(sigma, grad) first")
+        return self.sigma, self.grad
+
+    def compute(self, robot: Robot, m: Measurement) -> Task:
+        sigma, grad = self._rows()
+        G = self.K[:, None] * grad  # phi_RR <= 0 (003 eq. (25))
+        phi = sigma + G @ m.qd[: grad.shape[1]]
+        return velocity_constraint_task(_columns(G, robot.n), sigma, phi, "always", self.name)
+
+    def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
+        """``phi_RR = sigma_RR + K_RR grad^T qd`` (003 eq. (25))."""
+        sigma, grad = self._rows()
+        return sigma + self.K * (grad @ m.qd[: grad.shape[1]])
+
+    def reset(self) -> None:
+        self.sigma = self.grad = None
