@@ -22,6 +22,7 @@ from stc.tasks import (
     PostureTask,
     Stack,
 )
+from stc.tasks.base import UNKNOWN_ORDER
 
 
 @pytest.fixture(scope="module")
@@ -62,34 +63,79 @@ def _tasks(robot, q):
     ]
 
 
+def _velocity_tasks(robot):
+    target = robot.frame_pose(robot.q_home, "tool")
+    return [
+        FrameTask("tool", kp=10.0, target=target, form="velocity"),
+        FrameTask("tool", 4.0, reference="local", target=target, name="tl", form="velocity"),
+        FrameTask(
+            "panda_link5", 3.0, mask="position", target=target, name="l5", form="velocity"
+        ),  # fmt: skip
+        FrameTask(
+            "tool",
+            3.0,
+            mask=[0, 0, 1, 1, 1, 0],
+            reference="local",
+            name="zab",
+            target=target,
+            form="velocity",
+        ),  # fmt: skip
+        JointLimitTask(margin=0.2, K=0.4, form="velocity"),
+        JointLimitTask(margin=0.2, K=0.4, form="velocity", activation="always", name="jl_all"),
+        PlaneTask.canvas(0.1, -0.3, 0.6, 0.1, K=0.5, form="velocity"),
+        PlaneTask(np.eye(3), [0.3, 0.0, 0.5], 0.2, form="velocity", activation="always"),
+    ]
+
+
+def check_rows_against_the_output(robot, task, m, h=1e-6, atol=1e-7):
+    """mink's test_jacobians, for any task of either form: ``A`` is the derivative of the
+    output in ``q`` when the output is ``y(q)`` (``order`` = the unknown's derivative: 2 for
+    ``qdd``, 1 for ``qd``) and in ``qd`` when it is a constraint ``phi(q, qd)`` (one less:
+    ``L_g phi`` in acceleration form, ``d phi / d qd`` in velocity form); the drift subtracted in
+    ``b`` is ``d/dt (A) qd``, a finite difference along ``qd`` (acceleration form, order 2);
+    velocity-form switching rows are ``phi`` itself: ``phi(q, qd) = A qd - b``."""
+    q, qd = m.q, m.qd
+    t = task.compute(robot, m)
+    A = t.A
+    in_q = task.order == UNKNOWN_ORDER[task.form]
+    assert in_q or task.order == UNKNOWN_ORDER[task.form] - 1, repr(task)
+    fd = np.empty_like(A)
+    for j in range(robot.n):
+        dq = np.zeros(robot.n)
+        dq[j] = h
+        if in_q:
+            plus = task.output(robot, _m(q + dq, qd), at=q)
+            minus = task.output(robot, _m(q - dq, qd), at=q)
+        else:
+            plus, minus = task.output(robot, _m(q, qd + dq)), task.output(robot, _m(q, qd - dq))
+        fd[:, j] = (plus - minus) / (2 * h)
+    np.testing.assert_allclose(A, fd, atol=atol, err_msg=repr(task))
+    drift = task.drift(robot, m)
+    if task.order == 2:
+        a_plus = task.compute(robot, _m(q + h * qd, qd)).A
+        a_minus = task.compute(robot, _m(q - h * qd, qd)).A
+        np.testing.assert_allclose(drift, (a_plus - a_minus) / (2 * h) @ qd, atol=atol)
+    else:  # sliding-mode rows do not subtract L_f phi (000 eq. (11)); J qd is dy/dt itself
+        assert drift is None
+    if task.form == "velocity" and t.switching is not None:  # 003 eq. (17), (25): phi <= 0
+        phi = task.output(robot, m)
+        finite = np.isfinite(phi)
+        np.testing.assert_allclose((A @ qd - t.b)[finite], phi[finite], rtol=0, atol=1e-12)
+    return t
+
+
 @pytest.mark.parametrize("k", range(11))
 def test_rows_are_the_derivative_of_the_output(panda, k):
-    """mink's test_jacobians, for every task: ``A`` is the derivative of the output in the
-    variable the task is written in (``q`` for order 2, ``qd`` for order 1: ``L_g phi``), and
-    the drift subtracted in ``b`` is ``d/dt (A) qd``, a finite difference along ``qd``."""
     q, qd = _state(panda, seed=k)
-    task = _tasks(panda, q)[k]
-    m = _m(q, qd)
-    A = task.compute(panda, m).A
-    h = 1e-6
-    fd = np.empty_like(A)
-    for j in range(panda.n):
-        dq = np.zeros(panda.n)
-        dq[j] = h
-        if task.order == 2:
-            plus = task.output(panda, _m(q + dq, qd), at=q)
-            minus = task.output(panda, _m(q - dq, qd), at=q)
-        else:
-            plus, minus = task.output(panda, _m(q, qd + dq)), task.output(panda, _m(q, qd - dq))
-        fd[:, j] = (plus - minus) / (2 * h)
-    np.testing.assert_allclose(A, fd, atol=1e-7, err_msg=repr(task))
-    drift = task.drift(panda, m)
-    if task.order == 2:
-        a_plus = task.compute(panda, _m(q + h * qd, qd)).A
-        a_minus = task.compute(panda, _m(q - h * qd, qd)).A
-        np.testing.assert_allclose(drift, (a_plus - a_minus) / (2 * h) @ qd, atol=1e-7)
-    else:
-        assert drift is None  # sliding-mode rows do not subtract L_f phi (000 eq. (11))
+    check_rows_against_the_output(panda, _tasks(panda, q)[k], _m(q, qd))
+
+
+@pytest.mark.parametrize("k", range(8))
+def test_velocity_rows_are_the_derivative_of_the_output(panda, k):
+    q, qd = _state(panda, seed=20 + k)
+    task = _velocity_tasks(panda)[k]
+    assert task.form == "velocity" and task.order in (0, 1)
+    check_rows_against_the_output(panda, task, _m(q, qd))
 
 
 def test_frame_task_rows_and_errors(panda):

@@ -48,7 +48,7 @@ from stc.papers.p003_tracking.sm import (
 )
 from stc.papers.p003_tracking.tasks import NullSpaceTask, RedundancyBarrierTask
 from stc.robot import Robot
-from stc.tasks import FrameTask, PlaneTask, Stack
+from stc.tasks import FrameTask, PlaneTask, Stack, TaskBase
 
 TASK_DIM = 3  # the tracked point [x y z] (003 section 7): m = 3, redundancy n - m
 
@@ -100,7 +100,7 @@ class Tracking:
             "tool", kp=params.K_p, mask="position", form="velocity", name="tracking"
         )
         self.null = NullSpaceTask("null_space")  # 003 eq. (5), second level
-        levels = [[self.track], [self.null]]
+        levels: list[list[TaskBase]] = [[self.track], [self.null]]
         if self.native:  # the barrier rows of 003 eq. (17), (25)
             P = params
             self.pc = PlaneTask.canvas(
