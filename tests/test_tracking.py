@@ -10,10 +10,15 @@ from sim.scenes.spray import SprayScene, flower_path
 from solvers import make_resolver
 from stc.config import build_dataclass
 from stc.controllers import controller_classes
-from stc.errors import ConfigError
+from stc.errors import ConfigError, StateError
 from stc.hierarchy import Hierarchy, Level, Task
 from stc.measurement import Measurement
-from stc.papers.p003_tracking.constraints import PC_GRAD, rr_approach, tick_kinematics
+from stc.papers.p003_tracking.constraints import (
+    PC_GRAD,
+    link_points,
+    rr_approach,
+    tick_kinematics,
+)
 from stc.papers.p003_tracking.controller import (
     PathConditioning,
     RedundancyResolution,
@@ -24,7 +29,9 @@ from stc.papers.p003_tracking.controller import (
 )
 from stc.papers.p003_tracking.filters import ButterworthFilter, FirstOrderFilter
 from stc.papers.p003_tracking.params import flower_reference
+from stc.papers.p003_tracking.tasks import NullSpaceTask, RedundancyBarrierTask
 from stc.robots import get_robot
+from stc.tasks import Stack
 
 P = TrackingParams()
 T = 0.0005
@@ -80,6 +87,19 @@ def test_rr_gradients_and_the_jacobian_match_finite_differences(seed):
     p4, p5, p6 = kin.points[3:6]
     assert np.linalg.norm(np.cross(p5 - p4, p6 - p4)) < 1e-12
     assert np.linalg.norm(kin.p - p6) == pytest.approx(0.25, abs=1e-12)
+
+
+@pytest.mark.parametrize("seed", [0, 1])
+def test_link_point_jacobians_from_the_model_agree_with_the_dh_columns(seed):
+    """The model's Jacobians (any joint axes) against 003's ``z_j x (x - o_j)`` (DH robots)."""
+    q = Q0 + np.random.default_rng(seed).uniform(-0.3, 0.3, 6) * (np.arange(6) < 5)
+    pts, dh = link_points(ROBOT, q, 5, P.flange_distance, P.nozzle_distance)
+    pts_m, model = link_points(ROBOT, q, 5, P.flange_distance, P.nozzle_distance, "model")
+    np.testing.assert_array_equal(pts, pts_m)
+    np.testing.assert_allclose(model, dh, rtol=0, atol=1e-15)
+    np.testing.assert_array_equal(model[0], 0.0)  # p1, the shoulder, never moves
+    with pytest.raises(ConfigError, match="jacobians"):
+        link_points(ROBOT, q, 5, P.flange_distance, P.nozzle_distance, "numeric")
 
 
 def test_null_space_basis_is_orthonormal_and_kept_continuous():
@@ -206,6 +226,42 @@ def test_qp_native_variant_poses_barrier_rows():
     np.testing.assert_allclose(hv, -kin.sigma_rr)  # K grad^T qd <= -sigma (003 eq. (25))
     _, _, G1, _ = h.levels[0].split()
     np.testing.assert_allclose(G1, P.K_pc * PC_GRAD @ kin.J)
+
+
+def test_003s_tasks_rows_are_the_derivative_of_their_output_in_qd():
+    """NullSpaceTask (``B^T qd = b``) and RedundancyBarrierTask (``phi_RR = A qd - b``, eq.
+    (25)) in velocity form over the five driven joints, padded to the robot's six columns."""
+    kin = tick_kinematics(ROBOT, Q0, P)
+    B = null_space_basis(kin.J)
+    null, rr = NullSpaceTask(), RedundancyBarrierTask(rr_approach(P))
+    qd = np.array([0.3, -0.2, 0.5, 0.1, -0.4, 0.7])
+    m = Measurement(0.0, Q0, qd)
+    with pytest.raises(StateError, match="set"):
+        null.compute(ROBOT, m)
+    with pytest.raises(StateError, match="set"):
+        rr.compute(ROBOT, m)
+    null.set(B, np.array([0.1, -0.2]))
+    rr.set(kin.sigma_rr, kin.grad_rr)
+    for task in (null, rr):
+        t = task.compute(ROBOT, m)
+        assert t.A.shape[1] == 6 and np.all(t.A[:, 5] == 0.0)  # joint 6 held
+        fd = np.empty_like(t.A)
+        for j in range(6):
+            d = np.zeros(6)
+            d[j] = 1e-6
+            hi, lo = (
+                task.output(ROBOT, Measurement(0, Q0, qd + d)),
+                task.output(ROBOT, Measurement(0, Q0, qd - d)),
+            )
+            fd[:, j] = (hi - lo) / 2e-6
+        np.testing.assert_allclose(t.A, fd, atol=1e-8)
+    t = rr.compute(ROBOT, m)
+    np.testing.assert_allclose(t.A @ qd - t.b, rr.output(ROBOT, m), atol=1e-14)  # phi, eq. (25)
+    assert t.switching.all()  # barrier rows: posed at every tick
+    h = Stack([[null]], joints=range(5)).hierarchy(ROBOT, m)
+    np.testing.assert_array_equal(h.levels[0].tasks[0].A, B.T)  # the driven columns: B^T
+    null.reset()
+    assert null.B is None
 
 
 def test_the_native_variant_is_asked_of_the_resolver_not_read_off_its_name():

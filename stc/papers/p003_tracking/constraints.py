@@ -25,6 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from stc.errors import ConfigError
 from stc.robot import Robot
 from stc.tasks.geometry import PC_GRAD, pc_sigma  # 003 eq. (32)-(35), shared with stc.tasks
 
@@ -76,23 +77,57 @@ def _cross(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return np.stack([a2 * b3 - a3 * b2, a3 * b1 - a1 * b3, a1 * b2 - a2 * b1], axis=-1)
 
 
-def link_points(robot: Robot, q: np.ndarray, n: int, flange: float, nozzle: float):
+JACOBIANS = ("dh", "model")
+
+
+def link_points(
+    robot: Robot,
+    q: np.ndarray,
+    n: int,
+    flange: float,
+    nozzle: float,
+    jacobians: str | None = None,
+):
     """End-points ``p_1 ... p_6`` and their position Jacobians over the first ``n`` joints.
 
-    A point ``x`` carried by link ``k`` moves with joints ``j <= k`` as ``z_j x (x - o_j)``
-    (revolute joints; ``z_j, o_j`` the joint's axis and origin).
+    ``jacobians="dh"`` (the default for a DH robot, the reproduction's arithmetic): a point
+    ``x`` carried by link ``k`` moves with joints ``j <= k`` as ``z_j x (x - o_j)`` (revolute
+    joints turning about their frame's z axis; ``z_j, o_j`` the joint's axis and origin).
+    ``"model"`` (the default for a robot from a model file, whatever its joint axes): the
+    robot's Jacobians, of the joint frames for ``p_1 ... p_4`` and of the tool frame moved to
+    ``p_5``, ``p_6`` (``v_x = v_tool + omega x (x - p_tool)``). On the PUMA-560 the two agree
+    to a few 1e-16 (tests/test_tracking.py).
     """
-    gun = robot.fk(q)[:3, 2]  # the tool z axis: the gun axis (003 section 7)
+    if jacobians is None:
+        jacobians = "dh" if robot.dh is not None else "model"
+    if jacobians not in JACOBIANS:
+        raise ConfigError("jacobians", f"must be one of {JACOBIANS}, got {jacobians!r}")
+    T = robot.fk(q)
+    gun = T[:3, 2]  # the tool z axis: the gun axis (003 section 7)
     origins = robot.joint_origins(q)  # runs the kinematics: DH frame origins 0..n
-    axes = np.array([robot.data.oMi[j].rotation[:, 2] for j in range(1, robot.n + 1)])
-    joint_pos = np.array([robot.data.oMi[j].translation for j in range(1, robot.n + 1)])
     wrist = origins[4]
     pts = np.array([*origins[1:5], wrist + flange * gun, wrist + nozzle * gun])
+    if jacobians == "model":
+        return pts, _model_jacobians(robot, q, n, pts, T[:3, 3])
+    axes = np.array([robot.data.oMi[j].rotation[:, 2] for j in range(1, robot.n + 1)])
+    joint_pos = np.array([robot.data.oMi[j].translation for j in range(1, robot.n + 1)])
     carrier = np.array([1, 2, 3, 4, robot.n, robot.n])  # the link that carries each point
     moves = np.arange(n)[None, :] < carrier[:, None]  # joint j moves point i
     cols = _cross(axes[None, :n], pts[:, None] - joint_pos[None, :n])  # (points, joints, 3)
     jac = np.where(moves[..., None], cols, 0.0).transpose(0, 2, 1)
     return pts, jac
+
+
+def _model_jacobians(robot: Robot, q, n: int, pts: np.ndarray, p_tool: np.ndarray):
+    """``(6, 3, n)``: the joint frames' Jacobians (``p_1 ... p_4`` are the origins of joints
+    2-5) and the tool's shifted to the gun-axis points ``p_5``, ``p_6``."""
+    jac = np.empty((len(pts), 3, n))
+    for i, joint in enumerate(robot.joint_names[1:5]):
+        jac[i] = robot.frame_jacobian(q, joint, "world")[:3, :n]
+    J_tool = robot.frame_jacobian(q, "tool", "world")[:, :n]
+    for i in (4, 5):  # omega x (x - p_tool), column by column
+        jac[i] = J_tool[:3] + _cross(J_tool[3:].T, pts[i] - p_tool).T
+    return jac
 
 
 def tick_kinematics(robot: Robot, q_full: np.ndarray, P) -> TickKinematics:

@@ -26,10 +26,13 @@ from stc.tasks.velocity import velocity_constraint_task
 
 
 def _columns(A: np.ndarray, n: int) -> np.ndarray:
-    """``A`` over the first joints, padded with zero columns to the robot's ``n``."""
+    """``A`` over the first joints, padded with zero columns to the robot's ``n``, in ``A``'s
+    memory order: a stack's driven columns are then laid out as ``A`` was (a level of one
+    column-major block is stacked column-major, and the QPs' products round with the layout)."""
     if A.shape[1] == n:
         return A
-    out = np.zeros((A.shape[0], n))
+    order = "F" if A.flags.f_contiguous and not A.flags.c_contiguous else "C"
+    out = np.zeros((A.shape[0], n), order=order)
     out[:, : A.shape[1]] = A
     return out
 
