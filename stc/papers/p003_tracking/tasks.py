@@ -31,8 +31,8 @@ def _columns(A: np.ndarray, n: int) -> np.ndarray:
     column-major block is stacked column-major, and the QPs' products round with the layout)."""
     if A.shape[1] == n:
         return A
-    order = "F" if A.flags.f_contiguous and not A.flags.c_contiguous else "C"
-    out = np.zeros((A.shape[0], n), order=order)
+    column_major = A.flags.f_contiguous and not A.flags.c_contiguous
+    out = np.zeros((A.shape[0], n), order="F" if column_major else "C")
     out[:, : A.shape[1]] = A
     return out
 
