@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from stc.errors import InputTypeError, InputValueError
+from stc.errors import InputTypeError, InputValueError, ShapeError
 from stc.measurement import Measurement
 from stc.robots import get_robot
 from stc.tasks import FrameTask, JointLimitTask, PlaneTask, PostureTask, Stack
@@ -53,6 +53,30 @@ def test_frame_velocity_rows_are_the_kinematic_controller(panda):
     xw = np.linalg.lstsq(tw.A, tw.b, rcond=None)[0]
     np.testing.assert_allclose(tl.A @ xw, tl.b, atol=1e-10)
     assert "form='velocity'" in repr(task)
+
+
+def test_set_target_position_moves_the_point_and_keeps_the_rest(panda):
+    q, qd = _state(panda, 4)
+    m = Measurement(0.0, q, qd)
+    T = panda.frame_pose(q, "tool").copy()
+    task = FrameTask("tool", kp=5.0, form="velocity")
+    task.set_target(T, velocity=[0.0, 0.0, 0.0, 0.1, 0.2, 0.3])
+    v = np.array([0.1, -0.2, 0.3])
+    task.set_target_position(T[:3, 3] + 0.01, velocity=v)
+    ref = FrameTask("tool", kp=5.0, form="velocity")
+    T2 = T.copy()
+    T2[:3, 3] += 0.01
+    ref.set_target(T2, velocity=[*v, 0.1, 0.2, 0.3])
+    t, tr = task.compute(panda, m), ref.compute(panda, m)
+    np.testing.assert_array_equal(t.b, tr.b)  # the same target, orientation and twist
+    v[0] = 9.0  # the task keeps its own copy
+    assert task.v_ref[0] == 0.1
+    fresh = FrameTask("tool", kp=5.0, mask="position", form="velocity")
+    fresh.set_target_position([0.3, 0.0, 0.5])  # no target yet: identity orientation, at rest
+    np.testing.assert_array_equal(fresh.target[:3, :3], np.eye(3))
+    assert not fresh.v_ref.any()
+    with pytest.raises(ShapeError):
+        fresh.set_target_position([0.3, 0.0])
 
 
 def test_frame_task_form_and_gains_are_checked(panda):

@@ -130,6 +130,17 @@ class FrameTask(TaskBase):
             else as_finite("acceleration", acceleration, shape=(6,))
         )
 
+    def set_target_position(self, position, velocity=None) -> None:
+        """Move the target's origin to ``position`` (world) with the linear velocity
+        ``velocity`` (zero if ``None``), keeping its orientation (the identity without a target
+        yet) and its angular references: a point tracked along a path, set at every control
+        period without re-checking a rotation (003 eq. (3), (18))."""
+        if self.target is None:
+            self.target = np.eye(4)
+        self.target[:3, 3] = as_finite(f"task {self.name!r} position", position, shape=(3,))
+        self.v_ref = self.v_ref.copy()  # a caller's array is never written
+        self.v_ref[:3] = 0.0 if velocity is None else as_finite("velocity", velocity, shape=(3,))
+
     def set_target_from(self, robot: Robot, q) -> None:
         """Target the frame's pose at the configuration ``q``, at rest."""
         self.set_target(robot.frame_pose(q, self.frame))

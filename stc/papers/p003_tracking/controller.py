@@ -110,7 +110,6 @@ class Tracking:
             self.rr = RedundancyBarrierTask(self.K_rr, "rr")
             levels = [[self.track, self.pc], [self.null, self.rr]]
         self.stack = Stack(levels, joints=range(n))  # joint 6 held (003 section 7)
-        self._target = np.eye(4)  # p*_ref as a pose; the orientation rows are masked out
 
     @property
     def initial_q(self) -> np.ndarray:
@@ -138,11 +137,8 @@ class Tracking:
         return self.stack.hierarchy(self.robot, m)
 
     def _set_reference(self, p_star: np.ndarray, p_star_dot: np.ndarray) -> None:
-        """The tracking task's target: ``p*_ref`` at rest in orientation, rate ``p*_ref_dot``."""
-        self._target[:3, 3] = p_star
-        v = np.zeros(6)
-        v[:3] = p_star_dot
-        self.track.set_target(self._target, velocity=v)
+        """The tracking task's target: ``p*_ref`` and its rate ``p*_ref_dot``."""
+        self.track.set_target_position(p_star, velocity=p_star_dot)
 
     def step(self, m: Measurement) -> Command:
         P, n, T = self.p, self.n, self.T
