@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from stc.errors import InputTypeError, InputValueError, ShapeError
+from stc.hierarchy import Task
 from stc.measurement import Measurement
 from stc.robots import get_robot
 from stc.tasks import FrameTask, JointLimitTask, PlaneTask, PostureTask, Stack
@@ -164,6 +165,24 @@ def test_stack_driven_joints_keep_their_columns(panda):
         Stack([[frame]], joints=["a"])
     with pytest.raises(InputValueError, match="joint 9"):
         Stack([[frame]], joints=[0, 9]).hierarchy(panda, m)
+
+
+class _DrivenRows(PostureTask):
+    """A task written over the driven joints already: one column each."""
+
+    form = "velocity"
+
+    def compute(self, robot, m):
+        return Task(np.ones((1, 3)), np.zeros(1), self.name)
+
+
+def test_stack_takes_rows_over_the_driven_joints_as_they_are(panda):
+    m = Measurement(0.0, panda.q_home, np.zeros(7))
+    task = _DrivenRows(1.0, 1.0, name="driven")
+    h = Stack([[task]], joints=[1, 2, 4]).hierarchy(panda, m)
+    assert h.n == 3 and h.levels[0].tasks[0].A.shape == (1, 3)
+    with pytest.raises(InputValueError, match="3 columns; expected the robot's 7 joints or the 4"):
+        Stack([[task]], joints=range(4)).hierarchy(panda, m)
 
 
 def _cascades():

@@ -230,7 +230,7 @@ def test_qp_native_variant_poses_barrier_rows():
 
 def test_003s_tasks_rows_are_the_derivative_of_their_output_in_qd():
     """NullSpaceTask (``B^T qd = b``) and RedundancyBarrierTask (``phi_RR = A qd - b``, eq.
-    (25)) in velocity form over the five driven joints, padded to the robot's six columns."""
+    (25)) in velocity form, over the five driven joints (the stack takes them as they are)."""
     kin = tick_kinematics(ROBOT, Q0, P)
     B = null_space_basis(kin.J)
     null, rr = NullSpaceTask(), RedundancyBarrierTask(rr_approach(P))
@@ -244,9 +244,9 @@ def test_003s_tasks_rows_are_the_derivative_of_their_output_in_qd():
     rr.set(kin.sigma_rr, kin.grad_rr)
     for task in (null, rr):
         t = task.compute(ROBOT, m)
-        assert t.A.shape[1] == 6 and np.all(t.A[:, 5] == 0.0)  # joint 6 held
+        assert t.A.shape[1] == 5  # joint 6 held
         fd = np.empty_like(t.A)
-        for j in range(6):
+        for j in range(5):
             d = np.zeros(6)
             d[j] = 1e-6
             hi, lo = (
@@ -256,10 +256,11 @@ def test_003s_tasks_rows_are_the_derivative_of_their_output_in_qd():
             fd[:, j] = (hi - lo) / 2e-6
         np.testing.assert_allclose(t.A, fd, atol=1e-8)
     t = rr.compute(ROBOT, m)
-    np.testing.assert_allclose(t.A @ qd - t.b, rr.output(ROBOT, m), atol=1e-14)  # phi, eq. (25)
+    np.testing.assert_allclose(t.A @ qd[:5] - t.b, rr.output(ROBOT, m), atol=1e-14)  # eq. (25)
     assert t.switching.all()  # barrier rows: posed at every tick
     h = Stack([[null]], joints=range(5)).hierarchy(ROBOT, m)
-    np.testing.assert_array_equal(h.levels[0].tasks[0].A, B.T)  # the driven columns: B^T
+    A = h.levels[0].tasks[0].A
+    assert np.shares_memory(A, B) and A.strides == B.T.strides  # taken as it is, layout kept
     null.reset()
     assert null.B is None
 

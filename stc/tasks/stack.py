@@ -25,7 +25,8 @@ class Stack:
         levels: lists of tasks, the highest priority first.
         joints: the driven joints (indices, increasing): the unknown holds only their
             accelerations (velocities), the other joints being held (``qdd = 0``, ``qd = 0``),
-            so every task's ``A`` keeps these columns. ``None``: every joint.
+            so a task's ``A`` over every joint keeps these columns (a task written over the
+            driven joints already, one column each, is kept as it is). ``None``: every joint.
     """
 
     def __init__(self, levels: Sequence[Sequence[TaskBase]], joints: Sequence[int] | None = None):
@@ -64,6 +65,7 @@ class Stack:
         self.form: str = next(iter(forms))
         self.joints = self._joints(joints)
         self._last_joint = -1 if joints is None else int(list(joints)[-1])
+        self._driven_count = -1 if joints is None else len(list(joints))
 
     @staticmethod
     def _joints(joints) -> slice | np.ndarray | None:
@@ -82,10 +84,14 @@ class Stack:
         return np.array(idx)
 
     def _driven(self, task: Task, robot: Robot) -> Task:
-        """``task`` restricted to the columns of the driven joints."""
+        """``task`` restricted to the columns of the driven joints (as it is if it has one
+        column per driven joint)."""
+        if task.n == self._driven_count:
+            return task
         if task.n != robot.n:
             raise InputValueError(
-                f"Stack: task {task.name!r} has {task.n} columns, the robot {robot.n} joints"
+                f"Stack: task {task.name!r} has {task.n} columns; expected the robot's "
+                f"{robot.n} joints or the {self._driven_count} driven ones"
             )
         if self._last_joint >= robot.n:
             raise InputValueError(

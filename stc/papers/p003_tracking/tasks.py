@@ -9,8 +9,9 @@
   velocity), for the QP-native variant; their values and gradients are 003's
   (:func:`stc.papers.p003_tracking.constraints.tick_kinematics`, once per robot period).
 
-Both are set by the controller before each solve (``set``), computed by the stack, and give
-``robot.n`` columns like every library task (the stack keeps the driven joints' columns).
+Both are set by the controller before each solve (``set``) and computed by the stack; their
+rows are over the driven joints already (one column each, ``B`` and the gradients being over
+them), which a stack with those ``joints`` takes as they are.
 """
 
 from __future__ import annotations
@@ -23,18 +24,6 @@ from stc.measurement import Measurement
 from stc.robot import Robot
 from stc.tasks.base import TaskBase
 from stc.tasks.velocity import velocity_constraint_task
-
-
-def _columns(A: np.ndarray, n: int) -> np.ndarray:
-    """``A`` over the first joints, padded with zero columns to the robot's ``n``, in ``A``'s
-    memory order: a stack's driven columns are then laid out as ``A`` was (a level of one
-    column-major block is stacked column-major, and the QPs' products round with the layout)."""
-    if A.shape[1] == n:
-        return A
-    column_major = A.flags.f_contiguous and not A.flags.c_contiguous
-    out = np.zeros((A.shape[0], n), order="F" if column_major else "C")
-    out[:, : A.shape[1]] = A
-    return out
 
 
 class NullSpaceTask(TaskBase):
@@ -59,7 +48,7 @@ class NullSpaceTask(TaskBase):
 
     def compute(self, robot: Robot, m: Measurement) -> Task:
         B, b = self._basis()
-        return Task(_columns(B.T, robot.n), b, self.name)  # 003 eq. (5)
+        return Task(B.T, b, self.name)  # 003 eq. (5)
 
     def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
         """``B^T qd``, the null-space coordinates of the driven joints' velocity."""
@@ -96,7 +85,7 @@ class RedundancyBarrierTask(TaskBase):
         sigma, grad = self._rows()
         G = self.K[:, None] * grad  # phi_RR <= 0 (003 eq. (25))
         phi = sigma + G @ m.qd[: grad.shape[1]]
-        return velocity_constraint_task(_columns(G, robot.n), sigma, phi, "always", self.name)
+        return velocity_constraint_task(G, sigma, phi, "always", self.name)
 
     def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
         """``phi_RR = sigma_RR + K_RR grad^T qd`` (003 eq. (25))."""
