@@ -3,9 +3,10 @@
 Inputs are the states of a real closed-loop run (the spray cell on MuJoCo, pinv, 003's values):
 the run's controller is driven for ``--ticks`` robot periods, and at each tick every algorithm
 is called on copies of its own state, timed with ``perf_counter_ns``. Also timed: one tick's
-kinematics (the link points, Jacobians and RR constraints at ``q``) and the resolver's solve of
-eq. (5). Wall-clock figures are never part of a run log (logs stay byte-identical across runs);
-they live here.
+kinematics (the link points, Jacobians and RR constraints at ``q``), the rows of eq. (5) from the
+controller's stack of velocity-form tasks (``stc.tasks``; once per algorithm period) and the
+resolver's solve of eq. (5). Wall-clock figures are never part of a run log (logs stay
+byte-identical across runs); they live here.
 
     PYTHONPATH=. python benchmarks/tracking_cost.py [--ticks 400] [--repeat 20] [--backend daqp]
 """
@@ -47,6 +48,7 @@ def main(argv=None) -> None:
     m = plant.reset(c.initial_q)
     c.reset(m)
     rows: dict[str, list[float]] = {k: [] for k in ("SAA", "PCA", "RRS", "kinematics")}
+    rows["rows (stack)"] = []
     rows.update({"solve pinv": [], f"solve cascade:{args.backend}": [], "controller tick": []})
     for _ in range(args.ticks):
         kin = tick_kinematics(plant.robot, m.q, c.p)
@@ -59,7 +61,10 @@ def main(argv=None) -> None:
         rows["PCA"].append(_time(r, pca.step, p_ref, c.p_star, c.p_star_dot))
         rows["RRS"].append(_time(r, rrs.step, kin.sigma_rr, kin.grad_rr, m.qd[: c.n], B))
         rows["kinematics"].append(_time(r, tick_kinematics, plant.robot, m.q, c.p))
-        h = c._hierarchy(kin, B, pd_d, c.rrs.f.copy())
+        c._set_reference(c.p_star, c.p_star_dot)
+        b = c.rrs.f.copy()
+        rows["rows (stack)"].append(_time(r, c._hierarchy, m, kin, B, b))
+        h = c._hierarchy(m, kin, B, b)
         rows["solve pinv"].append(_time(r, c.resolver.solve, h))
         rows[f"solve cascade:{args.backend}"].append(_time(r, cascade.solve, h))
         t0 = time.perf_counter_ns()
