@@ -84,6 +84,7 @@ def _velocity_tasks(robot):
         JointLimitTask(margin=0.2, K=0.4, form="velocity", activation="always", name="jl_all"),
         PlaneTask.canvas(0.1, -0.3, 0.6, 0.1, K=0.5, form="velocity"),
         PlaneTask(np.eye(3), [0.3, 0.0, 0.5], 0.2, form="velocity", activation="always"),
+        JointSpeedLimitTask(scale=0.5, form="velocity"),
     ]
 
 
@@ -130,7 +131,7 @@ def test_rows_are_the_derivative_of_the_output(panda, k):
     check_rows_against_the_output(panda, _tasks(panda, q)[k], _m(q, qd))
 
 
-@pytest.mark.parametrize("k", range(8))
+@pytest.mark.parametrize("k", range(9))
 def test_velocity_rows_are_the_derivative_of_the_output(panda, k):
     q, qd = _state(panda, seed=20 + k)
     task = _velocity_tasks(panda)[k]

@@ -12,7 +12,14 @@ from stc.errors import InputTypeError, InputValueError, ShapeError
 from stc.hierarchy import Task
 from stc.measurement import Measurement
 from stc.robots import get_robot
-from stc.tasks import FrameTask, JointLimitTask, PlaneTask, PostureTask, Stack
+from stc.tasks import (
+    FrameTask,
+    JointLimitTask,
+    JointSpeedLimitTask,
+    PlaneTask,
+    PostureTask,
+    Stack,
+)
 from stc.tasks.geometry import PC_GRAD, pc_sigma
 from stc.tasks.velocity import velocity_constraint_task
 
@@ -114,6 +121,19 @@ def test_joint_limit_velocity_rows_switch_on_when_the_motion_breaks_the_limit(pa
         JointLimitTask(0.1, 2.0, activation="always")  # acceleration rows switch on phi > 0
     with pytest.raises(InputValueError, match="activation"):
         JointLimitTask(0.1, K=0.5, form="velocity", activation="sometimes")
+
+
+def test_joint_speed_limit_velocity_rows_are_both_sides_of_the_limit(panda):
+    task = JointSpeedLimitTask(scale=0.5, form="velocity")
+    qd = np.zeros(7)
+    qd[2] = -0.6 * panda.velocity[2]  # too fast, negative: the lower side -qd_2 <= lim
+    t = task.compute(panda, Measurement(0.0, panda.q_home, qd))
+    assert t.m == 14 and np.flatnonzero(t.switching).tolist() == [7 + 2]
+    assert t.A[9, 2] == -1.0 and t.b[9] == 0.5 * panda.velocity[2]
+    x = np.linalg.lstsq(t.A * t.switching[:, None], t.b * t.switching, rcond=None)[0]
+    assert x[2] == pytest.approx(-0.5 * panda.velocity[2])  # held at the limit
+    with pytest.raises(InputValueError, match="gain"):
+        JointSpeedLimitTask(3.0, form="velocity")
 
 
 def test_a_constraint_without_a_limit_is_a_zero_row_that_stays_off():

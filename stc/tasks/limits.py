@@ -1,5 +1,5 @@
-"""Joint position and speed limits as sliding-mode switching rows, in acceleration form (and
-the position limits in velocity form).
+"""Joint position and speed limits as sliding-mode switching rows, in acceleration or velocity
+form.
 
 A limit ``sigma(q, qd) <= 0`` becomes the modified constraint ``phi = sigma + K sigma_dot`` of
 003 eq. (25) (002 eq. (10) is the same form), which the switching row drives back while it is
@@ -14,7 +14,9 @@ violated: ``L_g phi qdd = -u+`` with activation ``pos(phi)`` (002 eq. (9), (17);
   in eq. (25)) and ``L_g phi = sign(qd_i) e_i``. ``n`` rows.
 
 In velocity form (:mod:`stc.tasks.velocity`) :class:`JointLimitTask` poses ``phi <= 0`` on the
-commanded ``qd`` (003 eq. (25)): ``K qd_i <= -sigma_u``, ``-K qd_i <= -sigma_l``.
+commanded ``qd`` (003 eq. (25)): ``K qd_i <= -sigma_u``, ``-K qd_i <= -sigma_l``; and
+:class:`JointSpeedLimitTask`, whose ``|qd_i| - qd_max,i`` is not affine in ``qd``, its two sides:
+``qd_i <= qd_max,i`` and ``-qd_i <= qd_max,i`` (``2 n`` rows, ``phi = [qd - lim; -qd - lim]``).
 """
 
 from __future__ import annotations
@@ -113,36 +115,63 @@ class JointSpeedLimitTask(TaskBase):
     """Joint speed limits ``|qd_i| <= scale qd_max,i`` as switching rows (module docstring).
 
     Args:
-        gain: ``u+``, rad/s^2: ``sign(qd_i) qdd_i = -u+`` while a joint is too fast.
+        gain: ``u+``, rad/s^2: ``sign(qd_i) qdd_i = -u+`` while a joint is too fast; ``None``
+            in velocity form.
         scale: fraction of the robot's velocity limits, ``> 0``.
         limit: rad/s per joint, instead of ``scale * robot.velocity``.
         name: defaults to ``"joint_speed_limits"``.
+        form: ``"acceleration"`` or ``"velocity"`` (``+-qd_i <= qd_max,i``, module docstring).
+        activation: velocity form: ``"violated"`` (default) or ``"always"``.
     """
 
     order = 1
 
-    def __init__(self, gain, scale: float = 1.0, limit=None, name: str = "joint_speed_limits"):
+    def __init__(
+        self,
+        gain=None,
+        scale: float = 1.0,
+        limit=None,
+        name: str = "joint_speed_limits",
+        form: str = "acceleration",
+        activation: str | None = None,
+    ):
         super().__init__(name)
-        self.gain = positive_number(f"task {name!r}.gain", gain)
+        self.form = check_form(name, form)
+        self.order = 1 if form == "acceleration" else 0
+        self.activation = check_activation(name, form, activation)
+        self.gain = required_gain(name, "gain", form, gain)
         self.scale = positive_number(f"task {name!r}.scale", scale)
         self.limit = (
             None if limit is None else gain_vector(f"task {name!r}.limit", limit, positive=True)
         )
         self.phi: np.ndarray | None = None
 
-    def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
-        """``phi_i = |qd_i| - qd_max,i`` (003 eq. (12) per joint)."""
+    def _limit(self, robot: Robot) -> np.ndarray:
         if self.limit is None:
-            lim = self.scale * robot.velocity
-        else:
-            lim = _per_joint(f"task {self.name!r}.limit", self.limit, robot.n)
+            return self.scale * robot.velocity
+        return _per_joint(f"task {self.name!r}.limit", self.limit, robot.n)
+
+    def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
+        """``phi_i = |qd_i| - qd_max,i`` (003 eq. (12) per joint); in velocity form its two
+        sides ``[qd - qd_max; -qd - qd_max]``."""
+        lim = self._limit(robot)
+        if self.form == "velocity":
+            return np.concatenate([m.qd - lim, -m.qd - lim])
         return np.abs(m.qd) - lim  # 003 eq. (12)
 
     def compute(self, robot: Robot, m: Measurement) -> Task:
         self.phi = self.output(robot, m)
+        if self.form == "velocity":  # +-qd_i <= qd_max,i on the command (003 eq. (12))
+            eye = np.eye(robot.n)
+            lim = self._limit(robot)
+            sigma = -np.concatenate([lim, lim])  # phi = A qd - b with b = [lim; lim]
+            return velocity_constraint_task(
+                np.vstack([eye, -eye]), sigma, self.phi, self.activation, self.name
+            )
         A = np.diag(np.sign(m.qd))  # L_g phi = d|qd_i|/dqd_i
         return inequality_smc_task(A, self.phi, self.gain, self.name)  # 002 eq. (17)
 
     def _fields(self) -> str:
         lim = "robot" if self.limit is None else self.limit.tolist()
-        return f"gain={self.gain}, scale={self.scale}, limit={lim}"
+        form = f", form={self.form!r}" if self.form != "acceleration" else ""
+        return f"gain={self.gain}, scale={self.scale}, limit={lim}{form}"
