@@ -13,7 +13,7 @@ active while ``phi > 0`` (:class:`JointLimitTask`, :class:`JointSpeedLimitTask`,
                    [PostureTask(kp=1.0, kd=2.0)]])
     qdd = resolver.solve(stack.hierarchy(robot, measurement)).x
 
-With ``form="velocity"`` (:class:`FrameTask`, :class:`JointLimitTask`, :class:`PlaneTask`) the
+With ``form="velocity"`` (:class:`FrameTask`, the limits, :class:`PlaneTask`) the
 unknown is ``qd`` instead (003's kinematic level, eq. (5)): ``J qd = v_ref + K_p e`` (003 eq.
 (18)) and constraint rows ``phi <= 0`` on the commanded velocity (003 eq. (17), (25);
 :mod:`stc.tasks.velocity`). A stack holds one form.
