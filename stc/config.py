@@ -142,7 +142,9 @@ class Config:
 
     ``plant``, ``scene`` and ``controller`` are tables checked by the dataclass of the plant,
     the scene and the controller that the run builds (they live beside their code), with the
-    same rules: unknown keys and wrong types name the key.
+    same rules: unknown keys and wrong types name the key. ``robot`` (which arm,
+    :class:`stc.robots.config.RobotConfig`) replaces the scene's own robot; ``stack`` (a task
+    stack, :mod:`stc.stack_config`) is read by the ``stack`` controller.
     """
 
     resolver: ResolverConfig = field(default_factory=ResolverConfig)
@@ -153,12 +155,18 @@ class Config:
     safety: dict = field(default_factory=dict)
     scene: dict = field(default_factory=dict)
     controller: dict = field(default_factory=dict)
+    robot: dict = field(default_factory=dict)
+    stack: dict = field(default_factory=dict)
 
     def validate(self) -> Config:
         for f in dataclasses.fields(self):
             section = getattr(self, f.name)
             if hasattr(section, "validate"):
                 section.validate()
+        if self.robot:
+            from stc.robots.config import RobotConfig
+
+            build_dataclass(RobotConfig, self.robot, "robot")
         return self
 
 

@@ -15,8 +15,9 @@ from solvers import available_backends, make_resolver
 from solvers.registry import capabilities, cascade_resolver, compiled_cascades
 from solvers.replay import RecordingResolver
 from stc.config import Config, ResolverConfig, build_dataclass, resolver_from_spec
-from stc.controllers import controller_classes
+from stc.controllers import controller_classes, controller_tables
 from stc.errors import ConfigError, SolverNotFound
+from stc.robots.config import RobotConfig, build_robot, robot_source
 from stc.safety import SafetyConfig, SafetyMonitor
 
 #: the longest run accepted: the main run keeps every tick's hierarchy in memory for the replay
@@ -66,16 +67,22 @@ def build_closed_loop(cfg: Config, rcfg: ResolverConfig, record: bool = False):
     The resolver is wrapped in a :class:`RecordingResolver` (keeping every tick when
     ``record``, for the replay through the other backends).
     """
-    scene = make_scene(cfg.scenario.name, cfg.scene)
+    scene, robot_options = scene_and_robot(cfg)
     plant_cfg = build_dataclass(PlantConfig, {"seed": cfg.scenario.seed, **cfg.plant}, "plant")
     if "tool" not in cfg.plant and hasattr(scene, "tool"):  # the scene's tool, unless overridden
         plant_cfg.tool = scene.tool
-    plant = Plant(scene, plant_cfg)
+    plant = Plant(scene, plant_cfg, robot_options=robot_options)
     inner = make_resolver(rcfg.method, **rcfg.resolver_options())
     resolver = RecordingResolver(inner, keep=record)
     cls, params_cls = controller_classes(cfg.scenario.controller)
     params = build_dataclass(params_cls, cfg.controller, "controller")
-    controller = cls(plant.robot, params, resolver, plant_cfg.Ts)
+    tables = {t: getattr(cfg, t) for t in controller_tables(cfg.scenario.controller)}
+    if cfg.stack and "stack" not in tables:
+        raise ConfigError(
+            "stack",
+            f"only the 'stack' controller reads [stack], the run's is {cfg.scenario.controller!r}",
+        )
+    controller = cls(plant.robot, params, resolver, plant_cfg.Ts, **tables)
     if rcfg.compiled_tick:
         controller = _compiled(controller, cfg.scenario.controller)
     q0 = getattr(controller, "initial_q", None)  # a controller may start at its paper's q(0)
@@ -85,6 +92,23 @@ def build_closed_loop(cfg: Config, rcfg: ResolverConfig, record: bool = False):
         plant.robot, build_dataclass(SafetyConfig, cfg.safety, "safety"), plant_cfg.Ts
     )
     return plant, controller, resolver, safety
+
+
+def scene_and_robot(cfg: Config):
+    """The scene of ``[scenario] name`` and the options of its robot; a ``[robot]`` table
+    replaces the scene's own robot (``stc.robots.config``)."""
+    if not cfg.robot:
+        return make_scene(cfg.scenario.name, cfg.scene), None
+    if "robot" in cfg.scene:
+        raise ConfigError("scene.robot", "the robot is given by [robot]; remove scene.robot")
+    rcfg = build_dataclass(RobotConfig, cfg.robot, "robot")
+    build_robot(rcfg)  # its errors named as robot.* keys, before the plant builds it again
+    robot, options = robot_source(rcfg)
+    scene = make_scene(cfg.scenario.name, cfg.scene, robot=robot)
+    scene.robot = robot  # a scene with a config table keeps its default robot otherwise
+    if hasattr(scene, "robot_options"):  # those were for the scene's own robot
+        scene.robot_options = {}
+    return scene, options
 
 
 def _compiled(controller, name: str):

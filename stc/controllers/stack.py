@@ -1,0 +1,130 @@
+"""The generic controller of a config's task stack: ``[scenario] controller = "stack"``.
+
+Each tick: move every FrameTask's target along its trajectory, compute every task's rows
+(:mod:`stc.tasks`, acceleration form), solve the hierarchy with the resolver it was given,
+integrate ``qdd`` into the joint command (:class:`~stc.controllers.base.AccelerationIntegrator`).
+The stack is the ``[stack]`` table (:mod:`stc.stack_config`); ``[controller]`` holds only how
+the command is sent. The tick log gets what the paper controllers log, so that the generic plots,
+replay and metrics read it the same way: the solve (``status``, ``ranks``...), the first
+ForceTask's ``phi``, ``sigma`` and ``gain``, the first FrameTask's position ``pose``, its
+reference ``pose_ref`` and ``tip_error``, and ``phi_<name>`` of every switching task.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+
+from stc.controllers import register_controller
+from stc.controllers.base import AccelerationIntegrator, solution_info
+from stc.errors import ConfigError
+from stc.hierarchy import Resolver
+from stc.measurement import Command, Measurement
+from stc.robot import Robot
+from stc.stack_config import ConfiguredStack, build_stack
+from stc.tasks import ForceTask, FrameTask
+
+
+@dataclass
+class StackParams:
+    """``[controller]`` of ``stack``."""
+
+    command: str = "position"  # how qdd reaches the robot: integrated to "position" or "velocity"
+    final_window_s: float = 1.0  # metrics: the force at the end is the mean over this window
+
+    def __post_init__(self):
+        if self.command not in ("position", "velocity"):
+            raise ConfigError(
+                "controller.command", f"must be 'position' or 'velocity', got {self.command!r}"
+            )
+        if not (math.isfinite(self.final_window_s) and self.final_window_s > 0):
+            raise ConfigError(
+                "controller.final_window_s", f"must be > 0, got {self.final_window_s!r}"
+            )
+
+
+@register_controller("stack", params=StackParams, tables=("stack",))
+class StackController:
+    """Runs any ``[stack]`` (module docstring)."""
+
+    name = "stack"
+
+    def __init__(
+        self, robot: Robot, params: StackParams, resolver: Resolver, Ts: float, stack=None
+    ):
+        self.robot, self.params, self.resolver, self.Ts = robot, params, resolver, float(Ts)
+        self.config: ConfiguredStack = build_stack(stack or {}, robot, Ts)
+        self.integrator = AccelerationIntegrator(Ts, params.command)
+        forces, frames = self.config.of_type(ForceTask), self.config.of_type(FrameTask)
+        self.force = forces[0].task if forces else None
+        self.frame = frames[0] if frames else None
+        self.switching = [e.task for e in self.config.entries if e.task.order == 1]
+        self.info: dict = {}
+        self.t0 = 0.0
+
+    @property
+    def stack(self):
+        return self.config.stack
+
+    def reset(self, m: Measurement) -> None:
+        self.integrator.reset(m.q, m.qd)
+        self.config.reset(self.robot, m.q)
+        self.t0 = m.t
+
+    def step(self, m: Measurement) -> Command:
+        self.config.set_targets(m.t - self.t0)
+        sol = self.resolver.solve(self.config.stack.hierarchy(self.robot, m))
+        info = solution_info(sol)
+        if self.force is not None:
+            info.update(phi=self.force.phi.copy(), sigma=self.force.sigma.copy())
+            info["gain"] = np.asarray(self.force.gain_law.gain, float).copy()
+        if self.frame is not None:
+            task = self.frame.task
+            assert isinstance(task, FrameTask) and task.target is not None
+            p = self.robot.frame_pose(m.q, task.frame)[:3, 3].copy()
+            info.update(pose=p, pose_ref=task.target[:3, 3].copy())
+            info["tip_error"] = float(np.linalg.norm(task.target[:3, 3] - p))
+        for task in self.switching:
+            if task is not self.force:
+                info[f"phi_{task.name}"] = np.atleast_1d(np.asarray(task.phi, float)).copy()
+        self.info = info
+        if not sol.found:  # the loop's policy decides; the controller never applies NaN
+            return self.integrator.hold()
+        return self.integrator.command(sol.x)
+
+    def metrics(self, records: list[dict]) -> dict:
+        """Force (rmse, final mean, contact lost) and tracking (rmse) figures of a tick log.
+
+        Contact is the scene's ``x_contact`` where it logs one, else a nonzero measured force on
+        the force rows; the force figures count the ticks in contact from the first contact on.
+        Tracking is the first FrameTask's position error once its trajectory has started.
+        """
+        out: dict = {}
+        t = np.array([r["t"] for r in records])
+        if self.force is not None and "wrench" in records[0]:
+            F = np.array([np.asarray(r["wrench"])[self.force.rows] for r in records])
+            if "x_contact" in records[0]:
+                contact = np.array([r["x_contact"][0] for r in records]) > 0.5
+            else:
+                contact = np.any(F != 0.0, axis=1)
+            first = int(np.argmax(contact)) if contact.any() else len(records)
+            after = np.arange(len(records)) >= first
+            on = contact & after
+            out["first_contact_s"] = float(t[first] - t[0]) if first < len(t) else math.nan
+            out["contact_lost_s"] = float(self.Ts * np.count_nonzero(after & ~contact))
+            err = F - self.force.target
+            if on.any():
+                out["force_rmse_N"] = float(np.sqrt(np.mean(err[on] ** 2)))
+                out["force_mean_N"] = float(np.mean(F[on][:, 0]))
+            final = on & (t >= t[-1] - self.params.final_window_s)
+            out["force_final_N"] = float(np.mean(F[final][:, 0])) if final.any() else math.nan
+            out["force_target_N"] = float(self.force.target[0])
+        if self.frame is not None and "pose" in records[0]:
+            start = getattr(self.frame.trajectory, "start_s", 0.0)
+            moving = t - t[0] >= start
+            e = np.array([np.subtract(r["pose_ref"], r["pose"]) for r in records])
+            rms = np.sqrt(np.mean(np.sum(e[moving] ** 2, axis=1))) if moving.any() else math.nan
+            out["tracking_rmse_m"] = float(rms)
+        return out
