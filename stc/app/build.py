@@ -17,7 +17,7 @@ from solvers.replay import RecordingResolver
 from stc.config import Config, ResolverConfig, build_dataclass, resolver_from_spec
 from stc.controllers import controller_classes, controller_tables
 from stc.errors import ConfigError, SolverNotFound
-from stc.robots.config import RobotConfig, build_robot, robot_source
+from stc.robots.config import RobotConfig, build_robot
 from stc.safety import SafetyConfig, SafetyMonitor
 
 #: the longest run accepted: the main run keeps every tick's hierarchy in memory for the replay
@@ -67,11 +67,11 @@ def build_closed_loop(cfg: Config, rcfg: ResolverConfig, record: bool = False):
     The resolver is wrapped in a :class:`RecordingResolver` (keeping every tick when
     ``record``, for the replay through the other backends).
     """
-    scene, robot_options = scene_and_robot(cfg)
+    scene = scene_and_robot(cfg)
     plant_cfg = build_dataclass(PlantConfig, {"seed": cfg.scenario.seed, **cfg.plant}, "plant")
     if "tool" not in cfg.plant and hasattr(scene, "tool"):  # the scene's tool, unless overridden
         plant_cfg.tool = scene.tool
-    plant = Plant(scene, plant_cfg, robot_options=robot_options)
+    plant = Plant(scene, plant_cfg)
     inner = make_resolver(rcfg.method, **rcfg.resolver_options())
     resolver = RecordingResolver(inner, keep=record)
     cls, params_cls = controller_classes(cfg.scenario.controller)
@@ -95,20 +95,18 @@ def build_closed_loop(cfg: Config, rcfg: ResolverConfig, record: bool = False):
 
 
 def scene_and_robot(cfg: Config):
-    """The scene of ``[scenario] name`` and the options of its robot; a ``[robot]`` table
-    replaces the scene's own robot (``stc.robots.config``)."""
+    """The scene of ``[scenario] name`` around the arm of ``[robot]`` when there is one (built
+    here, so that its errors name ``robot.*``; it replaces the scene's own robot)."""
     if not cfg.robot:
-        return make_scene(cfg.scenario.name, cfg.scene), None
+        return make_scene(cfg.scenario.name, cfg.scene)
     if "robot" in cfg.scene:
         raise ConfigError("scene.robot", "the robot is given by [robot]; remove scene.robot")
-    rcfg = build_dataclass(RobotConfig, cfg.robot, "robot")
-    build_robot(rcfg)  # its errors named as robot.* keys, before the plant builds it again
-    robot, options = robot_source(rcfg)
-    scene = make_scene(cfg.scenario.name, cfg.scene, robot=robot)
-    scene.robot = robot  # a scene with a config table keeps its default robot otherwise
+    robot = build_robot(build_dataclass(RobotConfig, cfg.robot, "robot"))
+    scene = make_scene(cfg.scenario.name, cfg.scene, robot=robot.name)
+    scene.robot = robot  # the plant uses a built robot as it is
     if hasattr(scene, "robot_options"):  # those were for the scene's own robot
         scene.robot_options = {}
-    return scene, options
+    return scene
 
 
 def _compiled(controller, name: str):

@@ -33,16 +33,18 @@ class StackParams:
 
     command: str = "position"  # how qdd reaches the robot: integrated to "position" or "velocity"
     final_window_s: float = 1.0  # metrics: the force at the end is the mean over this window
+    # metrics, where the scene logs no x_contact: in contact while |F| on the force rows is above
+    contact_threshold_N: float = 0.5
 
     def __post_init__(self):
         if self.command not in ("position", "velocity"):
             raise ConfigError(
                 "controller.command", f"must be 'position' or 'velocity', got {self.command!r}"
             )
-        if not (math.isfinite(self.final_window_s) and self.final_window_s > 0):
-            raise ConfigError(
-                "controller.final_window_s", f"must be > 0, got {self.final_window_s!r}"
-            )
+        for key in ("final_window_s", "contact_threshold_N"):
+            v = getattr(self, key)
+            if isinstance(v, bool) or not (math.isfinite(v) and v > 0):
+                raise ConfigError(f"controller.{key}", f"must be > 0, got {v!r}")
 
 
 @register_controller("stack", params=StackParams, tables=("stack",))
@@ -60,6 +62,11 @@ class StackController:
         forces, frames = self.config.of_type(ForceTask), self.config.of_type(FrameTask)
         self.force = forces[0].task if forces else None
         self.frame = frames[0] if frames else None
+        # the position rows the first FrameTask sets (world axes; all three in local axes, where
+        # a row is no world axis): its tracking error is measured on those
+        self.tracked = np.ones(3, dtype=bool)
+        if self.frame is not None and self.frame.task.reference == "world":  # type: ignore[attr-defined]
+            self.tracked = self.frame.task.mask[:3].copy()  # type: ignore[attr-defined]
         self.switching = [e.task for e in self.config.entries if e.task.order == 1]
         self.info: dict = {}
         self.t0 = 0.0
@@ -85,7 +92,7 @@ class StackController:
             assert isinstance(task, FrameTask) and task.target is not None
             p = self.robot.frame_pose(m.q, task.frame)[:3, 3].copy()
             info.update(pose=p, pose_ref=task.target[:3, 3].copy())
-            info["tip_error"] = float(np.linalg.norm(task.target[:3, 3] - p))
+            info["tip_error"] = float(np.linalg.norm((task.target[:3, 3] - p)[self.tracked]))
         for task in self.switching:
             if task is not self.force:
                 info[f"phi_{task.name}"] = np.atleast_1d(np.asarray(task.phi, float)).copy()
@@ -97,9 +104,11 @@ class StackController:
     def metrics(self, records: list[dict]) -> dict:
         """Force (rmse, final mean, contact lost) and tracking (rmse) figures of a tick log.
 
-        Contact is the scene's ``x_contact`` where it logs one, else a nonzero measured force on
-        the force rows; the force figures count the ticks in contact from the first contact on.
-        Tracking is the first FrameTask's position error once its trajectory has started.
+        Contact is the scene's ``x_contact`` where it logs one, else a measured force above
+        ``contact_threshold_N`` on a force row; the force figures count the ticks in contact from
+        the first contact on.
+        Tracking is the first FrameTask's position error (on the position rows it sets) once its
+        trajectory has started.
         """
         out: dict = {}
         t = np.array([r["t"] for r in records])
@@ -108,7 +117,7 @@ class StackController:
             if "x_contact" in records[0]:
                 contact = np.array([r["x_contact"][0] for r in records]) > 0.5
             else:
-                contact = np.any(F != 0.0, axis=1)
+                contact = np.any(np.abs(F) > self.params.contact_threshold_N, axis=1)
             first = int(np.argmax(contact)) if contact.any() else len(records)
             after = np.arange(len(records)) >= first
             on = contact & after
@@ -124,7 +133,7 @@ class StackController:
         if self.frame is not None and "pose" in records[0]:
             start = getattr(self.frame.trajectory, "start_s", 0.0)
             moving = t - t[0] >= start
-            e = np.array([np.subtract(r["pose_ref"], r["pose"]) for r in records])
+            e = np.array([np.subtract(r["pose_ref"], r["pose"]) for r in records])[:, self.tracked]
             rms = np.sqrt(np.mean(np.sum(e[moving] ** 2, axis=1))) if moving.any() else math.nan
             out["tracking_rmse_m"] = float(rms)
         return out
