@@ -40,11 +40,13 @@ class RecordingResolver:
 def replay(ticks: Iterable[tuple[Hierarchy, Solution]], resolver: Resolver) -> dict:
     """Solve every recorded hierarchy with ``resolver``; compare with the recorded solution.
 
-    Returns ``{"ticks", "failures", "max_rel", "median_rel", "worst_tick"}``; the relative
+    Returns ``{"ticks", "failures", "max_rel", "median_rel", "worst_tick", "median_solve_us"}``
+    (the last: the resolver's own ``solve_time_s``, median over the ticks it answered); the relative
     disagreement is :func:`solvers.draws.relative_disagreement` against the recorded ``x``.
     Ticks whose recorded solution itself failed are skipped (nothing to compare against).
     """
     rels: list[float] = []
+    times: list[float] = []
     failures, worst, count = 0, -1, 0
     for i, (h, recorded) in enumerate(ticks):
         if not recorded.found:
@@ -54,6 +56,7 @@ def replay(ticks: Iterable[tuple[Hierarchy, Solution]], resolver: Resolver) -> d
         if not sol.found:
             failures += 1
             continue
+        times.append(sol.solve_time_s)
         e = relative_disagreement(sol.x, recorded.x)
         if not rels or e > max(rels):
             worst = i
@@ -64,4 +67,5 @@ def replay(ticks: Iterable[tuple[Hierarchy, Solution]], resolver: Resolver) -> d
         "max_rel": float(max(rels)) if rels else float("nan"),
         "median_rel": float(np.median(rels)) if rels else float("nan"),
         "worst_tick": worst,
+        "median_solve_us": float(np.median(times) * 1e6) if times else None,
     }

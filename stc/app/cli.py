@@ -68,6 +68,8 @@ def _equiv(args, cfg, out: Path) -> int:
     equiv.validate()
     draws, seed, tol = equiv.draws, equiv.seed, equiv.tolerance
     forms = ("reduced", "frozen") if args.form == "both" else (args.form,)
+    if args.closed_loop or cfg.stack:
+        return _equiv_closed_loop(args, cfg, out, forms, tol)
     with Progress("equiv") as bar:
         results = run_equivalence(
             draws=draws,
@@ -90,6 +92,26 @@ def _equiv(args, cfg, out: Path) -> int:
     write_json_atomic(out / "equiv.json", data)
     verdict = "all agree" if ok else "DISAGREEMENT"
     print(f"{len(results)} resolvers, profile {args.profile}, tolerance {tol:.0e}: {verdict}")
+    return 0 if ok else 1
+
+
+def _equiv_closed_loop(args, cfg, out: Path, forms, tol: float) -> int:
+    """The config's closed loop once, every tick replayed through every backend."""
+    from solvers.equivalence import format_table, passes
+    from stc.app.equiv_loop import closed_loop_equivalence
+    from stc.app.progress import Progress
+
+    with Progress("closed loop") as bar:
+        results, run = closed_loop_equivalence(cfg, args.backend or None, forms, progress=bar)
+    print(format_table(results, tol))
+    ok = all(passes(e, tol) for e in results.values())
+    data = {"tolerance": tol, "rtol": cfg.resolver.rtol, "closed_loop": run, "backends": results}
+    write_json_atomic(out / "equiv.json", data)
+    verdict = "all agree" if ok else "DISAGREEMENT"
+    print(
+        f"{len(results)} resolvers on {run['ticks']} ticks of {run['scenario']}/"
+        f"{run['controller']} (reference {run['reference']}), tolerance {tol:.0e}: {verdict}"
+    )
     return 0 if ok else 1
 
 
@@ -304,7 +326,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="the draws: default (five kinds of trouble), scaled (the same, each level x 10^k, "
         "k in [-12, 12])",
     )
-    e.add_argument("--config", default=None, help="a TOML config ([resolver] rtol, [equiv])")
+    e.add_argument(
+        "--config",
+        default=None,
+        help="a TOML config ([resolver] rtol, [equiv]); a config with a [stack] (or any, with "
+        "--closed-loop) is run once in closed loop and its ticks are the draws",
+    )
+    e.add_argument(
+        "--closed-loop",
+        action="store_true",
+        help="replay every tick of the config's closed loop instead of random draws",
+    )
     e.add_argument("--set", action="append", default=[], help="override a config key=value")
     e.add_argument("--out", default="out", help="folder for equiv.json")
     e.set_defaults(func=cmd_equiv)

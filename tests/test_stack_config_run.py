@@ -1,0 +1,84 @@
+"""The example stacks in closed loop on the plant: the Panda (and the UR5) pressing 10 N on the
+surface scene while tracing a circle; `stc equiv --config` replaying every tick."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from stc.app.cli import main
+from stc.config import load_config
+
+CONFIGS = Path(__file__).resolve().parent.parent / "examples" / "configs"
+SHORT = ["compare.closed_loop=[]", 'compare.replay=["daqp"]']
+
+
+def _robots_installed() -> bool:
+    from stc.errors import MissingExtra
+    from stc.robots.example_robots import urdf_path
+
+    try:
+        urdf_path("panda")
+    except MissingExtra:
+        return False
+    return True
+
+
+needs_robots = pytest.mark.skipif(not _robots_installed(), reason="example-robot-data missing")
+
+
+@needs_robots
+def test_panda_stack_presses_10_N_and_traces_the_circle(tmp_path):
+    from stc.app.experiment import run_experiment
+
+    cfg = load_config(CONFIGS / "stack_panda.toml", [*SHORT, "scenario.duration_s=4.0"])
+    m = run_experiment(cfg, tmp_path)
+    assert m["ticks"] == 200 and m["unsolved_ticks"] == 0 and not m["aborted"]
+    assert m["contact_lost_s"] == 0.0 and m["first_contact_s"] < 1.0
+    assert abs(m["force_final_N"] - (-10.0)) < 0.5  # settled at the target: within the band
+    assert m["tracking_rmse_m"] < 0.005  # the circle has run a sixth of a turn
+    assert m["replay_max_rel"] < 1e-9
+
+
+@needs_robots
+def test_ur5_config_differs_from_the_panda_only_in_robot_and_frames():
+    panda = load_config(CONFIGS / "stack_panda.toml")
+    ur5 = load_config(CONFIGS / "stack_ur5.toml")
+    assert panda.robot != ur5.robot
+    for table in ("scenario", "resolver", "compare", "equiv", "safety"):
+        assert getattr(panda, table) == getattr(ur5, table), table
+    assert panda.plant == ur5.plant and panda.controller == ur5.controller
+
+    def no_frames(stack):
+        return [[{k: v for k, v in t.items() if k != "frame"} for t in lv["task"]]
+                for lv in stack["level"]]  # fmt: skip
+
+    assert no_frames(panda.stack) == no_frames(ur5.stack)
+
+
+@needs_robots
+def test_ur5_stack_runs(tmp_path):
+    from stc.app.experiment import run_experiment
+
+    cfg = load_config(CONFIGS / "stack_ur5.toml", [*SHORT, "scenario.duration_s=3.0"])
+    m = run_experiment(cfg, tmp_path)
+    assert m["unsolved_ticks"] == 0 and not m["aborted"]
+    assert abs(m["force_final_N"] - (-10.0)) < 1.0
+    assert m["replay_max_rel"] < 1e-9
+
+
+@needs_robots
+def test_equiv_config_replays_every_tick(tmp_path):
+    args = ["equiv", "--config", str(CONFIGS / "stack_panda.toml"), "--backend", "daqp"]
+    args += ["--backend", "quadprog", "--set", "scenario.duration_s=1.0", "--out", str(tmp_path)]
+    assert main(args) == 0
+    data = json.loads((tmp_path / "equiv.json").read_text())
+    assert data["closed_loop"]["ticks"] == 50 and data["tolerance"] == 1e-9
+    assert set(data["backends"]) == {"cascade:daqp", "cascade:quadprog"}
+    for entry in data["backends"].values():
+        assert entry["draws"] == 50 and entry["failures"] == 0 and entry["max_rel"] < 1e-9
+    # a tolerance nothing can meet fails with the exit code of `stc equiv`
+    code = main([*args[:-2], "--tolerance", "0", "--out", str(tmp_path / "strict")])
+    assert code == 1
