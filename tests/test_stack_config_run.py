@@ -82,3 +82,51 @@ def test_equiv_config_replays_every_tick(tmp_path):
     # a tolerance nothing can meet fails with the exit code of `stc equiv`
     code = main([*args[:-2], "--tolerance", "0", "--out", str(tmp_path / "strict")])
     assert code == 1
+
+
+def test_bench_config_times_the_stack_and_the_peers(tmp_path):
+    from stc.app.bench.stack import run_stack_bench
+
+    frame = {"type": "FrameTask", "frame": "tool", "kp": 25.0, "kd": 10.0}
+    frame["target"] = {"kind": "circle", "radius": 0.03, "period": 2.0}
+    cfg = load_config(
+        {
+            "scenario": {"name": "empty", "controller": "stack", "duration_s": 1.0},
+            "robot": {"name": "sawyer", "options": {"tool_length": 0.032}},
+            "plant": {"Ts": 0.01, "timestep": 0.001},
+            "stack": {
+                "level": [
+                    {"task": [frame]},
+                    {"task": [{"type": "PostureTask", "kp": 1.0, "kd": 2.0}]},
+                ]
+            },
+        }
+    )
+    data = run_stack_bench(cfg, tmp_path, quick=True)
+    saved = json.loads((tmp_path / "bench.json").read_text())
+    assert saved["config"] == data["config"] and data["config"]["levels"] == 2
+    solves = {c["resolver"]: c for c in data["cases"] if c["name"] == "solve_stack"}
+    ticks = {c["resolver"]: c for c in data["cases"] if c["name"] == "tick_stack"}
+    assert "pinv:jacobi" in solves and "cascade:daqp" in solves
+    assert all(c["max_rel_vs_recorded"] < 1e-9 for c in solves.values())
+    assert {"pinv", "cascade:daqp"} <= set(ticks)
+    assert all(c["median_us"] > 0 and c["ticks"] == 100 for c in ticks.values())
+    peers = {p["name"] for p in data["peers"]}
+    try:
+        import mink  # noqa: F401
+        import pink  # noqa: F401
+    except ImportError:
+        return
+    assert peers == {"pink.solve_ik", "mink.solve_ik"} and data["peers_skipped"] == ""
+
+
+def test_bench_config_names_why_a_stack_has_no_peers(tmp_path):
+    from stc.app.bench.stack import peer_expressible
+    from stc.app.build import build_closed_loop
+
+    cfg = load_config(CONFIGS / "stack_panda.toml") if _robots_installed() else None
+    if cfg is None:
+        pytest.skip("example-robot-data missing")
+    controller = build_closed_loop(cfg, cfg.resolver)[1]
+    ok, why = peer_expressible(controller)
+    assert not ok and "ForceTask" in why

@@ -146,6 +146,8 @@ def cmd_run(args) -> int:
 def cmd_bench(args) -> int:
     from stc.app.bench.run import run_bench
 
+    if args.config is not None:
+        return _bench_config(args)
     with _out(args.out) as out:
         data = run_bench(out, quick=args.quick)
     nan = float("nan")
@@ -165,6 +167,28 @@ def cmd_bench(args) -> int:
 
     print(table(data["targets"]))
     print(f"wrote {out / 'bench.json'} and {out / data['plot']} in {data['wall_s']:.0f} s")
+    return 0
+
+
+def _bench_config(args) -> int:
+    """`stc bench --config CFG`: that config's stack, solve and tick, and the peers."""
+    from stc.app.bench.stack import run_stack_bench
+    from stc.config import load_config
+
+    cfg = load_config(args.config, args.set)
+    with _out(args.out) as out:
+        data = run_stack_bench(cfg, out, quick=args.quick)
+    nan = float("nan")
+    print(f"{'case':12s} {'resolver':36s} {'median_us':>10s} {'p99_us':>9s} {'best_rep':>9s}")
+    for c in data["cases"] + data["peers"]:
+        name = c["name"] if c in data["cases"] else "peer"
+        print(
+            f"{name:12s} {c.get('resolver', c['name']):36s} {c['median_us']:10.1f} "
+            f"{c['p99_us']:9.1f} {c.get('best_repeat_us', nan):9.1f}"
+        )
+    if data["peers_skipped"]:
+        print(f"peers not timed: {data['peers_skipped']}")
+    print(f"wrote {out / 'bench.json'} in {data['wall_s']:.0f} s")
     return 0
 
 
@@ -351,6 +375,13 @@ def build_parser() -> argparse.ArgumentParser:
     bn = sub.add_parser("bench", help="solver latency, control ticks, scaling and peers")
     bn.add_argument("--quick", action="store_true", help="fewer backends and calls (~5 s)")
     bn.add_argument("--out", default="out", help="folder for bench.json and bench.png")
+    bn.add_argument(
+        "--config",
+        default=None,
+        help="time this config's stack (solve and tick per resolver, pink and mink where they "
+        "can pose it) instead of the built-in cases",
+    )
+    bn.add_argument("--set", action="append", default=[], help="override a config key=value")
     bn.set_defaults(func=cmd_bench)
 
     d = sub.add_parser("design", help="gains from 000 section 6 / 002 section 4.2 guidelines")

@@ -74,15 +74,21 @@ def tick_stats(step_ns: list[int], solve_us: list[float], repeats: int, warmup: 
 
 def paper_tick(paper: str, rcfg: ResolverConfig, ticks: int, repeats: int, warmup: int = 20):
     """Run ``paper``'s example for ``warmup + ticks`` ticks with ``rcfg``; its tick statistics."""
+    return config_tick(
+        load_config(CONFIGS / PAPER_CONFIGS[paper]), f"tick_{paper}", rcfg, ticks, repeats, warmup
+    )
+
+
+def config_tick(cfg, name: str, rcfg: ResolverConfig, ticks: int, repeats: int, warmup: int = 20):
+    """Run the config ``cfg`` for ``warmup + ticks`` ticks with ``rcfg``; its tick statistics."""
     from sim.loop import run_loop
     from stc.app.experiment import build_closed_loop
 
-    cfg = load_config(CONFIGS / PAPER_CONFIGS[paper])
     plant, controller, _, safety = build_closed_loop(cfg, rcfg, record=False)
     timed = TimedController(controller)
     run_loop(plant, timed, (warmup + ticks) * plant.config.Ts, safety=safety)
     return {
-        "name": f"tick_{paper}",
+        "name": name,
         "resolver": rcfg.label,
         "backend": rcfg.backend or "none",
         "n": plant.robot.n,

@@ -1,0 +1,129 @@
+"""`stc bench --config CFG`: the cost of one config's stack, per resolver and backend.
+
+Everything in one process, interleaved where ratios are the figures:
+
+- *solve*: the hierarchies of a recorded closed loop of the config (its main resolver, as
+  ``stc run`` makes them), re-solved by every resolver of the solve bench (pinv kernels, the
+  cascade backends; :func:`stc.app.bench.cases.resolver_specs`), each answer's largest relative
+  disagreement with the recorded one beside its time;
+- *tick*: the whole ``controller.step`` (targets, rows, solve, integration) in the config's
+  closed loop, per resolver (:func:`stc.app.bench.ticks.config_tick`);
+- *peers*: where the stack is one pink and mink can express (FrameTasks and a PostureTask
+  only), their ``solve_ik`` on the same robot with the same frames; otherwise the reason.
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+from sim.loop import run_loop
+from solvers import make_resolver
+from solvers.draws import relative_disagreement
+from solvers.registry import compiled_cascades
+from stc.app.bench.cases import label, machine, resolver_specs, timed_interleaved
+from stc.app.bench.peers import ik_peers
+from stc.app.bench.ticks import config_tick
+from stc.app.build import build_closed_loop, preflight
+from stc.atomic import write_json_atomic
+from stc.config import Config, ResolverConfig
+from stc.hierarchy import Resolver, Solution
+from stc.tasks import FrameTask, PostureTask
+
+#: ticks of the recorded loop (solve cases) and of each timed loop (tick cases)
+TICKS = {True: 100, False: 500}
+
+
+def _say(text: str) -> None:
+    sys.stderr.write(text + "\n")
+    sys.stderr.flush()
+
+
+def peer_expressible(controller) -> tuple[bool, str]:
+    """Whether pink and mink can pose the stack: FrameTasks and PostureTasks only."""
+    stack = getattr(controller, "stack", None)
+    if stack is None:
+        return False, f"controller {controller.name!r} has no stc.tasks stack"
+    other = sorted({type(t).__name__ for t in stack.tasks} - {"FrameTask", "PostureTask"})
+    if other:
+        return False, f"the stack has tasks pink and mink do not pose: {other}"
+    if not any(isinstance(t, FrameTask) for t in stack.tasks):
+        return False, "the stack has no FrameTask"
+    if not any(isinstance(t, PostureTask) for t in stack.tasks):
+        return False, "the stack has no PostureTask"
+    return True, ""
+
+
+def _record(cfg: Config, ticks: int):
+    plant, controller, recorder, safety = build_closed_loop(cfg, cfg.resolver, record=True)
+    run_loop(plant, controller, ticks * plant.config.Ts, safety=safety)
+    return plant.robot, controller, [(h, s) for h, s in recorder.ticks if s.found]
+
+
+def run_stack_bench(cfg: Config, out: Path, quick: bool) -> dict:
+    """The job (module docstring); writes and returns ``bench.json``'s data."""
+    t0 = time.time()
+    preflight(cfg)
+    ticks, repeats = TICKS[quick], 3 if quick else 5
+    _say(f"stc bench --config ({cfg.scenario.name}/{cfg.scenario.controller}): recording ...")
+    robot, controller, recorded = _record(cfg, ticks)
+    hs = [h for h, _ in recorded]
+    count = len(hs)
+    fns: dict[str, Callable[[int], object]] = {}
+    metas: dict[str, dict] = {}
+    levels = len(hs[0].levels) if hs else 0
+    for method, backend, opts in resolver_specs(quick):
+        r = make_resolver(method, backend=backend, rtol=cfg.resolver.rtol, **opts)
+        key = label(method, backend, opts)
+        rel = max(relative_disagreement(r.solve(h).x, s.x) for h, s in recorded)
+
+        def solve_one(i: int, r: Resolver = r) -> Solution:
+            return r.solve(hs[i])
+
+        fns[key] = solve_one
+        metas[key] = {"name": "solve_stack", "resolver": key, "backend": backend or "none",
+                      "n": robot.n, "levels": levels, "max_rel_vs_recorded": rel}  # fmt: skip
+    ok, why = peer_expressible(controller)
+    peer_keys: list[str] = []
+    if ok:
+        frames = tuple(t.frame for t in controller.stack.tasks if isinstance(t, FrameTask))
+        for meta, fn in ik_peers(robot, frames):
+            fns[meta["name"]], metas[meta["name"]] = fn, meta
+            peer_keys.append(meta["name"])
+    else:
+        _say(f"  peers     not timed: {why}")
+    stats = timed_interleaved(fns, count, repeats, warmup=20)
+    cases, peers = [], []
+    for key, meta in metas.items():
+        entry = {**meta, **stats[key]}
+        (peers if key in peer_keys else cases).append(entry)
+        _say(f"  {'peer' if key in peer_keys else 'solve':9s} {key:36s} "
+             f"{entry['median_us']:9.1f} us")  # fmt: skip
+    rcfgs = [ResolverConfig(rtol=cfg.resolver.rtol)]
+    backends = ["daqp"] + compiled_cascades()
+    rcfgs += [ResolverConfig(method="cascade", backend=b, rtol=cfg.resolver.rtol) for b in backends]
+    for rcfg in rcfgs:
+        c = config_tick(cfg, "tick_stack", rcfg, ticks, repeats)
+        cases.append(c)
+        _say(f"  tick      {c['resolver']:36s} {c['median_us']:9.1f} us "
+             f"(solve {c['solve_median_us']:.1f} us, x{c['tick_over_solve']:.1f})")  # fmt: skip
+    data = {
+        "machine": machine(),
+        "quick": quick,
+        "config": {
+            "scenario": cfg.scenario.name,
+            "controller": cfg.scenario.controller,
+            "robot": robot.name,
+            "n": robot.n,
+            "levels": levels,
+            "recorded_ticks": count,
+        },  # fmt: skip
+        "cases": cases,
+        "peers": peers,
+        "peers_skipped": why,
+        "wall_s": time.time() - t0,
+    }
+    write_json_atomic(out / "bench.json", data)
+    return data
