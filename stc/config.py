@@ -9,6 +9,7 @@ same checks.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import numbers
@@ -310,7 +311,7 @@ def load_config(source: str | Path | dict | None = None, overrides=()) -> Config
     if source is None:
         data: dict = {}
     elif isinstance(source, dict):
-        data = dict(source)
+        data = copy.deepcopy(source)  # the overrides below must not write into the caller's
     else:
         path = Path(source)
         if not path.is_file():
@@ -326,10 +327,37 @@ def load_config(source: str | Path | dict | None = None, overrides=()) -> Config
             raise ConfigError(str(path), f"not valid TOML: {exc}") from exc
     for text in overrides:
         path_keys, value = parse_override(text)
-        node = data
+        node: dict | list = data
         for k in path_keys[:-1]:
-            node = node.setdefault(k, {})
-            if not isinstance(node, dict):
-                raise ConfigError(".".join(path_keys), f"{k!r} is not a table")
-        node[path_keys[-1]] = value
+            node = _child(node, k, ".".join(path_keys))
+        last, index = _indexed(path_keys[-1])
+        if index is None:
+            node[last] = value  # type: ignore[index]
+        else:
+            _child(node, last, ".".join(path_keys))[index] = value  # type: ignore[index]
     return build_dataclass(Config, data).validate()
+
+
+def _indexed(key: str) -> tuple[str, int | None]:
+    """``"level[2]"`` -> ``("level", 2)``; ``"rtol"`` -> ``("rtol", None)``."""
+    name, sep, rest = key.partition("[")
+    if not sep or not rest.endswith("]") or not rest[:-1].isdigit():
+        return key, None
+    return name, int(rest[:-1])
+
+
+def _child(node, key: str, full: str):
+    """The table (or array entry, ``name[i]``) ``key`` under ``node``, made if absent."""
+    name, index = _indexed(key)
+    if not isinstance(node, dict):
+        raise ConfigError(full, f"{name!r} is inside an array, not a table")
+    if index is None:
+        child = node.setdefault(name, {})
+        if not isinstance(child, dict | list):
+            raise ConfigError(full, f"{name!r} is not a table")
+        return child
+    array = node.get(name)
+    if not isinstance(array, list) or index >= len(array):
+        size = len(array) if isinstance(array, list) else 0
+        raise ConfigError(full, f"{name}[{index}]: the array {name!r} has {size} entries")
+    return array[index]

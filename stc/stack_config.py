@@ -179,7 +179,7 @@ def build_task(spec, tkey: str, level: int, robot: Robot, Ts: float) -> StackTas
     for k in kwargs:
         if k not in params:
             raise ConfigError(
-                f"{tkey}.{k}", f"unknown parameter of {kind}; valid: ['type', *{sorted(params)}]"
+                f"{tkey}.{k}", f"unknown parameter of {kind}; valid: {['type', *sorted(params)]}"
             )
     for k, p in params.items():
         if p.default is inspect.Parameter.empty and k not in kwargs:

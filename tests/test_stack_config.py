@@ -187,3 +187,13 @@ def test_stack_controller_tracks_a_circle_and_replays(tmp_path):
     assert m["tracking_rmse_m"] < 0.01  # 3 cm circle, 2 s a turn, started from rest
     assert m["replay_max_rel"] < 1e-9
     assert "path_xy.png" in (tmp_path / "manifest.json").read_text()
+
+
+def test_overrides_reach_into_arrays_of_tables():
+    data = {"scenario": {"controller": "stack"}, "stack": stack_of([FRAME], [POSTURE])}
+    cfg = load_config(data, ["stack.level[1].task[0].kp=4.0", "stack.level[0].task[0].kd=3"])
+    assert cfg.stack["level"][1]["task"][0]["kp"] == 4.0
+    assert cfg.stack["level"][0]["task"][0]["kd"] == 3
+    with pytest.raises(ConfigError, match="has 2 entries") as info:
+        load_config(data, ["stack.level[2].task[0].kp=1"])
+    assert info.value.key == "stack.level[2].task[0].kp"
