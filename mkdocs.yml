@@ -68,6 +68,8 @@ nav:
   - Home: index.md
   - Getting started: getting-started.md
   - Your robot and stack: robot-and-stack.md
+  - Your stack in TOML: stack-config.md
+  - Your own controller: own-controller.md
   - Formulations: formulations.md
   - Backends: backends.md
   - Reproduction:

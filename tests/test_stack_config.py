@@ -197,3 +197,23 @@ def test_overrides_reach_into_arrays_of_tables():
     with pytest.raises(ConfigError, match="has 2 entries") as info:
         load_config(data, ["stack.level[2].task[0].kp=1"])
     assert info.value.key == "stack.level[2].task[0].kp"
+
+
+def test_docs_page_lists_every_task_with_its_parameters():
+    import re
+    from pathlib import Path
+
+    from stc.stack_config import TASK_TYPES, _parameters
+    from stc.trajectories import KINDS
+
+    text = (Path(__file__).resolve().parents[1] / "docs" / "stack-config.md").read_text()
+    for name, cls in TASK_TYPES.items():
+        row = re.search(rf"^\| `{name}` \| (.*?) \|", text, flags=re.M)
+        assert row, f"docs/stack-config.md has no row for {name}"
+        documented = set(re.findall(r"`(\w+)`", row.group(1)))
+        assert documented == set(_parameters(cls)), name
+    for kind, cls in KINDS.items():
+        row = re.search(rf"^\| `{kind}`( \(default\))? \| (.*?) \|", text, flags=re.M)
+        assert row, f"docs/stack-config.md has no row for the trajectory {kind}"
+        documented = set(re.findall(r"`(\w+)`", row.group(2)))
+        assert documented == {f for f in cls.__dataclass_fields__ if f != "kind"}, kind
