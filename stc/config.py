@@ -327,14 +327,17 @@ def load_config(source: str | Path | dict | None = None, overrides=()) -> Config
             raise ConfigError(str(path), f"not valid TOML: {exc}") from exc
     for text in overrides:
         path_keys, value = parse_override(text)
-        node: dict | list = data
+        full = ".".join(path_keys)
+        node: typing.Any = data
         for k in path_keys[:-1]:
-            node = _child(node, k, ".".join(path_keys))
+            node = _child(node, k, full)
         last, index = _indexed(path_keys[-1])
-        if index is None:
-            node[last] = value  # type: ignore[index]
+        if index is not None:
+            _array(node, last, index, full)[index] = value
+        elif isinstance(node, dict):
+            node[last] = value
         else:
-            _child(node, last, ".".join(path_keys))[index] = value  # type: ignore[index]
+            raise ConfigError(full, f"{last!r} is inside an array, not a table")
     return build_dataclass(Config, data).validate()
 
 
@@ -346,18 +349,23 @@ def _indexed(key: str) -> tuple[str, int | None]:
     return name, int(rest[:-1])
 
 
+def _array(node, name: str, index: int, full: str) -> list:
+    """The array ``name`` of the table ``node``, which must have an entry ``index``."""
+    array = node.get(name) if isinstance(node, dict) else None
+    if not isinstance(array, list) or index >= len(array):
+        size = len(array) if isinstance(array, list) else 0
+        raise ConfigError(full, f"{name}[{index}]: the array {name!r} has {size} entries")
+    return array
+
+
 def _child(node, key: str, full: str):
     """The table (or array entry, ``name[i]``) ``key`` under ``node``, made if absent."""
     name, index = _indexed(key)
     if not isinstance(node, dict):
         raise ConfigError(full, f"{name!r} is inside an array, not a table")
-    if index is None:
-        child = node.setdefault(name, {})
-        if not isinstance(child, dict | list):
-            raise ConfigError(full, f"{name!r} is not a table")
-        return child
-    array = node.get(name)
-    if not isinstance(array, list) or index >= len(array):
-        size = len(array) if isinstance(array, list) else 0
-        raise ConfigError(full, f"{name}[{index}]: the array {name!r} has {size} entries")
-    return array[index]
+    if index is not None:
+        return _array(node, name, index, full)[index]
+    child = node.setdefault(name, {})
+    if not isinstance(child, dict | list):
+        raise ConfigError(full, f"{name!r} is not a table")
+    return child

@@ -157,8 +157,7 @@ def build_stack(table: dict, robot: Robot, Ts: float) -> ConfiguredStack:
 
 
 def _parameters(cls: type) -> dict[str, inspect.Parameter]:
-    params = dict(inspect.signature(cls.__init__).parameters)
-    params.pop("self")
+    params = dict(inspect.signature(cls).parameters)
     if cls is ForceTask:  # the gain law is a table of GainParams here
         params["gains"] = params.pop("gain_law").replace(name="gains")
     return params

@@ -23,6 +23,7 @@ from solvers.replay import replay
 from stc.app.build import build_closed_loop, preflight, run_ticks
 from stc.config import Config
 from stc.errors import ConfigError
+from stc.hierarchy import Resolver
 
 
 def closed_loop_equivalence(
@@ -45,7 +46,7 @@ def closed_loop_equivalence(
         sol.found and relative_disagreement(exact.solve(h).x, sol.x) > 1e-6 for h, sol in ticks
     ]
     names = list(backends) if backends is not None else available() + compiled_cascades()
-    resolvers = {
+    resolvers: dict[str, Resolver] = {
         resolver_key(b, f): cascade_resolver(b, rtol=main.rtol, form=f)
         for b in names
         for f in forms

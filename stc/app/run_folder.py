@@ -35,7 +35,11 @@ def set_aside(path: Path) -> Path | None:
 
 def config_hash(cfg: Config) -> str:
     """A fingerprint of everything that shapes a run (the config and the stc version)."""
-    data = {"stc": __version__, "config": dataclasses.asdict(cfg)}
+    config = dataclasses.asdict(cfg)
+    for table in ("robot", "stack"):  # added later: a config without them hashes as before
+        if not config[table]:
+            del config[table]
+    data = {"stc": __version__, "config": config}
     text = json.dumps(data, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()[:16]
 

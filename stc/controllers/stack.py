@@ -59,14 +59,16 @@ class StackController:
         self.robot, self.params, self.resolver, self.Ts = robot, params, resolver, float(Ts)
         self.config: ConfiguredStack = build_stack(stack or {}, robot, Ts)
         self.integrator = AccelerationIntegrator(Ts, params.command)
-        forces, frames = self.config.of_type(ForceTask), self.config.of_type(FrameTask)
-        self.force = forces[0].task if forces else None
+        forces = [e.task for e in self.config.of_type(ForceTask)]
+        frames = self.config.of_type(FrameTask)
+        self.force: ForceTask | None = forces[0] if forces else None  # type: ignore[assignment]
         self.frame = frames[0] if frames else None
+        self.frame_task: FrameTask | None = self.frame.task if self.frame else None  # type: ignore[assignment]
         # the position rows the first FrameTask sets (world axes; all three in local axes, where
         # a row is no world axis): its tracking error is measured on those
         self.tracked = np.ones(3, dtype=bool)
-        if self.frame is not None and self.frame.task.reference == "world":  # type: ignore[attr-defined]
-            self.tracked = self.frame.task.mask[:3].copy()  # type: ignore[attr-defined]
+        if self.frame_task is not None and self.frame_task.reference == "world":
+            self.tracked = self.frame_task.mask[:3].copy()
         self.switching = [e.task for e in self.config.entries if e.task.order == 1]
         self.info: dict = {}
         self.t0 = 0.0
@@ -86,16 +88,17 @@ class StackController:
         info = solution_info(sol)
         if self.force is not None:
             info.update(phi=self.force.phi.copy(), sigma=self.force.sigma.copy())
-            info["gain"] = np.asarray(self.force.gain_law.gain, float).copy()
-        if self.frame is not None:
-            task = self.frame.task
-            assert isinstance(task, FrameTask) and task.target is not None
-            p = self.robot.frame_pose(m.q, task.frame)[:3, 3].copy()
-            info.update(pose=p, pose_ref=task.target[:3, 3].copy())
-            info["tip_error"] = float(np.linalg.norm((task.target[:3, 3] - p)[self.tracked]))
+            info["gain"] = np.array(self.force.gain_law.gain, dtype=float)
+        if self.frame_task is not None:
+            ft = self.frame_task
+            assert ft.target is not None  # set at reset
+            p = self.robot.frame_pose(m.q, ft.frame)[:3, 3].copy()
+            info.update(pose=p, pose_ref=ft.target[:3, 3].copy())
+            info["tip_error"] = float(np.linalg.norm((ft.target[:3, 3] - p)[self.tracked]))
         for task in self.switching:
             if task is not self.force:
-                info[f"phi_{task.name}"] = np.atleast_1d(np.asarray(task.phi, float)).copy()
+                phi = getattr(task, "phi")  # noqa: B009 - every switching task of stc.tasks has one
+                info[f"phi_{task.name}"] = np.array(phi, dtype=float, ndmin=1)
         self.info = info
         if not sol.found:  # the loop's policy decides; the controller never applies NaN
             return self.integrator.hold()

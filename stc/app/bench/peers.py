@@ -28,7 +28,7 @@ def ik_peers(robot, frames=("tool",), note: str = "") -> list[tuple[dict, Callab
         from pink.tasks import FrameTask, PostureTask
 
         cfg = pink.Configuration(robot.model, robot.data, robot.q_home.copy())
-        tasks = []
+        tasks: list = []
         for name in frames:
             frame = FrameTask(name, position_cost=1.0, orientation_cost=0.5)
             frame.set_target(cfg.get_transform_frame_to_world(name))
@@ -50,7 +50,7 @@ def ik_peers(robot, frames=("tool",), note: str = "") -> list[tuple[dict, Callab
 
         model = arm_spec(robot).compile()
         mcfg = mink.Configuration(model, robot.q_home.copy())
-        mtasks = []
+        mtasks: list = []
         for _ in frames:
             mframe = mink.FrameTask("tip", "site", position_cost=1.0, orientation_cost=0.5)
             mframe.set_target_from_configuration(mcfg)

@@ -95,7 +95,8 @@ def run_stack_bench(cfg: Config, out: Path, quick: bool) -> dict:
     else:
         _say(f"  peers     not timed: {why}")
     stats = timed_interleaved(fns, count, repeats, warmup=20)
-    cases, peers = [], []
+    cases: list[dict] = []
+    peers: list[dict] = []
     for key, meta in metas.items():
         entry = {**meta, **stats[key]}
         (peers if key in peer_keys else cases).append(entry)
