@@ -217,3 +217,38 @@ def test_docs_page_lists_every_task_with_its_parameters():
         assert row, f"docs/stack-config.md has no row for the trajectory {kind}"
         documented = set(re.findall(r"`(\w+)`", row.group(2)))
         assert documented == {f for f in cls.__dataclass_fields__ if f != "kind"}, kind
+
+
+@pytest.mark.parametrize(
+    "table, key, listed",
+    [
+        ({"name": "sawyr"}, "robot.name", "puma560"),
+        ({"name": "sawyer", "options": {"tool_lenght": 0.1}}, "robot.options", "tool_lenght"),
+        ({"urdf": "/no/such.urdf", "tip": "a"}, "robot.urdf", "no such file"),
+        ({"urdf": "arm.xml", "tip": "a"}, "robot.urdf", ".urdf"),
+        ({"package": "no-such-dist:x.urdf", "tip": "a"}, "robot.package", "not installed"),
+    ],
+)
+def test_bad_robot_tables_are_named(table, key, listed):
+    from stc.robots.config import build_robot
+
+    with pytest.raises(ConfigError) as info:
+        build_robot(build_dataclass(RobotConfig, table, "robot"))
+    assert info.value.key == key and listed in str(info.value)
+
+
+def test_a_package_file_with_its_tip():
+    from stc.errors import MissingExtra
+    from stc.robots.config import build_robot
+    from stc.robots.example_robots import urdf_path
+
+    try:
+        urdf_path("ur5")
+    except MissingExtra:
+        pytest.skip("example-robot-data missing")
+    spec = {"package": "example-robot-data:ur_description/urdf/ur5_robot.urdf", "tip": "tool0"}
+    robot = build_robot(build_dataclass(RobotConfig, spec, "robot"))
+    assert robot.n == 6
+    with pytest.raises(ConfigError) as info:
+        build_robot(build_dataclass(RobotConfig, {**spec, "tip": "tool9"}, "robot"))
+    assert info.value.key == "robot.tip" and "tool0" in str(info.value)
