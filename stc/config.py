@@ -9,6 +9,7 @@ same checks.
 
 from __future__ import annotations
 
+import copy
 import dataclasses
 import math
 import numbers
@@ -142,7 +143,9 @@ class Config:
 
     ``plant``, ``scene`` and ``controller`` are tables checked by the dataclass of the plant,
     the scene and the controller that the run builds (they live beside their code), with the
-    same rules: unknown keys and wrong types name the key.
+    same rules: unknown keys and wrong types name the key. ``robot`` (which arm,
+    :class:`stc.robots.config.RobotConfig`) replaces the scene's own robot; ``stack`` (a task
+    stack, :mod:`stc.stack_config`) is read by the ``stack`` controller.
     """
 
     resolver: ResolverConfig = field(default_factory=ResolverConfig)
@@ -153,12 +156,18 @@ class Config:
     safety: dict = field(default_factory=dict)
     scene: dict = field(default_factory=dict)
     controller: dict = field(default_factory=dict)
+    robot: dict = field(default_factory=dict)
+    stack: dict = field(default_factory=dict)
 
     def validate(self) -> Config:
         for f in dataclasses.fields(self):
             section = getattr(self, f.name)
             if hasattr(section, "validate"):
                 section.validate()
+        if self.robot:
+            from stc.robots.config import RobotConfig
+
+            build_dataclass(RobotConfig, self.robot, "robot")
         return self
 
 
@@ -302,7 +311,7 @@ def load_config(source: str | Path | dict | None = None, overrides=()) -> Config
     if source is None:
         data: dict = {}
     elif isinstance(source, dict):
-        data = dict(source)
+        data = copy.deepcopy(source)  # the overrides below must not write into the caller's
     else:
         path = Path(source)
         if not path.is_file():
@@ -318,10 +327,45 @@ def load_config(source: str | Path | dict | None = None, overrides=()) -> Config
             raise ConfigError(str(path), f"not valid TOML: {exc}") from exc
     for text in overrides:
         path_keys, value = parse_override(text)
-        node = data
+        full = ".".join(path_keys)
+        node: typing.Any = data
         for k in path_keys[:-1]:
-            node = node.setdefault(k, {})
-            if not isinstance(node, dict):
-                raise ConfigError(".".join(path_keys), f"{k!r} is not a table")
-        node[path_keys[-1]] = value
+            node = _child(node, k, full)
+        last, index = _indexed(path_keys[-1])
+        if index is not None:
+            _array(node, last, index, full)[index] = value
+        elif isinstance(node, dict):
+            node[last] = value
+        else:
+            raise ConfigError(full, f"{last!r} is inside an array, not a table")
     return build_dataclass(Config, data).validate()
+
+
+def _indexed(key: str) -> tuple[str, int | None]:
+    """``"level[2]"`` -> ``("level", 2)``; ``"rtol"`` -> ``("rtol", None)``."""
+    name, sep, rest = key.partition("[")
+    if not sep or not rest.endswith("]") or not rest[:-1].isdigit():
+        return key, None
+    return name, int(rest[:-1])
+
+
+def _array(node, name: str, index: int, full: str) -> list:
+    """The array ``name`` of the table ``node``, which must have an entry ``index``."""
+    array = node.get(name) if isinstance(node, dict) else None
+    if not isinstance(array, list) or index >= len(array):
+        size = len(array) if isinstance(array, list) else 0
+        raise ConfigError(full, f"{name}[{index}]: the array {name!r} has {size} entries")
+    return array
+
+
+def _child(node, key: str, full: str):
+    """The table (or array entry, ``name[i]``) ``key`` under ``node``, made if absent."""
+    name, index = _indexed(key)
+    if not isinstance(node, dict):
+        raise ConfigError(full, f"{name!r} is inside an array, not a table")
+    if index is not None:
+        return _array(node, name, index, full)[index]
+    child = node.setdefault(name, {})
+    if not isinstance(child, dict | list):
+        raise ConfigError(full, f"{name!r} is not a table")
+    return child

@@ -68,6 +68,8 @@ def _equiv(args, cfg, out: Path) -> int:
     equiv.validate()
     draws, seed, tol = equiv.draws, equiv.seed, equiv.tolerance
     forms = ("reduced", "frozen") if args.form == "both" else (args.form,)
+    if args.closed_loop or cfg.stack:
+        return _equiv_closed_loop(args, cfg, out, forms, tol)
     with Progress("equiv") as bar:
         results = run_equivalence(
             draws=draws,
@@ -90,6 +92,26 @@ def _equiv(args, cfg, out: Path) -> int:
     write_json_atomic(out / "equiv.json", data)
     verdict = "all agree" if ok else "DISAGREEMENT"
     print(f"{len(results)} resolvers, profile {args.profile}, tolerance {tol:.0e}: {verdict}")
+    return 0 if ok else 1
+
+
+def _equiv_closed_loop(args, cfg, out: Path, forms, tol: float) -> int:
+    """The config's closed loop once, every tick replayed through every backend."""
+    from solvers.equivalence import format_table, passes
+    from stc.app.equiv_loop import closed_loop_equivalence
+    from stc.app.progress import Progress
+
+    with Progress("closed loop") as bar:
+        results, run = closed_loop_equivalence(cfg, args.backend or None, forms, progress=bar)
+    print(format_table(results, tol))
+    ok = all(passes(e, tol) for e in results.values())
+    data = {"tolerance": tol, "rtol": cfg.resolver.rtol, "closed_loop": run, "backends": results}
+    write_json_atomic(out / "equiv.json", data)
+    verdict = "all agree" if ok else "DISAGREEMENT"
+    print(
+        f"{len(results)} resolvers on {run['ticks']} ticks of {run['scenario']}/"
+        f"{run['controller']} (reference {run['reference']}), tolerance {tol:.0e}: {verdict}"
+    )
     return 0 if ok else 1
 
 
@@ -124,6 +146,8 @@ def cmd_run(args) -> int:
 def cmd_bench(args) -> int:
     from stc.app.bench.run import run_bench
 
+    if args.config is not None:
+        return _bench_config(args)
     with _out(args.out) as out:
         data = run_bench(out, quick=args.quick)
     nan = float("nan")
@@ -143,6 +167,28 @@ def cmd_bench(args) -> int:
 
     print(table(data["targets"]))
     print(f"wrote {out / 'bench.json'} and {out / data['plot']} in {data['wall_s']:.0f} s")
+    return 0
+
+
+def _bench_config(args) -> int:
+    """`stc bench --config CFG`: that config's stack, solve and tick, and the peers."""
+    from stc.app.bench.stack import run_stack_bench
+    from stc.config import load_config
+
+    cfg = load_config(args.config, args.set)
+    with _out(args.out) as out:
+        data = run_stack_bench(cfg, out, quick=args.quick)
+    nan = float("nan")
+    print(f"{'case':12s} {'resolver':36s} {'median_us':>10s} {'p99_us':>9s} {'best_rep':>9s}")
+    for c in data["cases"] + data["peers"]:
+        name = c["name"] if c in data["cases"] else "peer"
+        print(
+            f"{name:12s} {c.get('resolver', c['name']):36s} {c['median_us']:10.1f} "
+            f"{c['p99_us']:9.1f} {c.get('best_repeat_us', nan):9.1f}"
+        )
+    if data["peers_skipped"]:
+        print(f"peers not timed: {data['peers_skipped']}")
+    print(f"wrote {out / 'bench.json'} in {data['wall_s']:.0f} s")
     return 0
 
 
@@ -304,7 +350,17 @@ def build_parser() -> argparse.ArgumentParser:
         help="the draws: default (five kinds of trouble), scaled (the same, each level x 10^k, "
         "k in [-12, 12])",
     )
-    e.add_argument("--config", default=None, help="a TOML config ([resolver] rtol, [equiv])")
+    e.add_argument(
+        "--config",
+        default=None,
+        help="a TOML config ([resolver] rtol, [equiv]); a config with a [stack] (or any, with "
+        "--closed-loop) is run once in closed loop and its ticks are the draws",
+    )
+    e.add_argument(
+        "--closed-loop",
+        action="store_true",
+        help="replay every tick of the config's closed loop instead of random draws",
+    )
     e.add_argument("--set", action="append", default=[], help="override a config key=value")
     e.add_argument("--out", default="out", help="folder for equiv.json")
     e.set_defaults(func=cmd_equiv)
@@ -319,6 +375,13 @@ def build_parser() -> argparse.ArgumentParser:
     bn = sub.add_parser("bench", help="solver latency, control ticks, scaling and peers")
     bn.add_argument("--quick", action="store_true", help="fewer backends and calls (~5 s)")
     bn.add_argument("--out", default="out", help="folder for bench.json and bench.png")
+    bn.add_argument(
+        "--config",
+        default=None,
+        help="time this config's stack (solve and tick per resolver, pink and mink where they "
+        "can pose it) instead of the built-in cases",
+    )
+    bn.add_argument("--set", action="append", default=[], help="override a config key=value")
     bn.set_defaults(func=cmd_bench)
 
     d = sub.add_parser("design", help="gains from 000 section 6 / 002 section 4.2 guidelines")
