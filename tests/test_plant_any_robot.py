@@ -188,12 +188,12 @@ def test_press_on_surface_reads_the_plate_force(name, model_dir):
     scene = SurfaceScene(SurfaceConfig(gap=0.005), robot=robot)
     plant = Plant(scene, PlantConfig(ft_filter_hz=0.0))
     first = plant.read()
-    assert first.extras["x_contact"][0] == 0.0
+    assert first.extras["contact"][0] == 0.0
     assert first.extras["tip_on_plate"] == pytest.approx([0, 0, 0.005], abs=1e-12)
     sample = _press(plant, speed=0.02, periods=20, hold=25)  # 8 mm: ~3 mm into the plate
     e = sample.extras
     k, x, fn = e["plate_stiffness"][0], e["plate_deflection"][0], e["normal_force"][0]
-    assert e["x_contact"][0] == 1.0 and x > 0.002
+    assert e["contact"][0] == 1.0 and x > 0.002
     assert fn == pytest.approx(k * x, rel=1e-6)  # the plate at rest: contact force = spring
     true = plant.contact_wrench_true()
     assert sample.wrench is not None
@@ -373,7 +373,7 @@ def test_mjcf_option_on_the_plant_holds_and_presses(gripper_robot):
     plant = Plant(scene, PlantConfig(arm="mjcf", ft_filter_hz=0.0))
     sample = _press(plant, speed=0.02, periods=20, hold=25)
     fn = sample.extras["normal_force"][0]
-    assert sample.extras["x_contact"][0] == 1.0 and fn > 2.0
+    assert sample.extras["contact"][0] == 1.0 and fn > 2.0
     assert sample.wrench is not None and sample.wrench[2] == pytest.approx(-fn, rel=1e-3)
 
 

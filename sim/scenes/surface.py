@@ -14,7 +14,8 @@ home meets the plate's centre, whatever the robot.
 
 ``robot`` is a built ``stc.robot.Robot`` or a name ``get_robot`` knows (``SurfaceConfig.robot``,
 default the Panda; ``SurfaceScene(robot=my_robot)`` overrides it). ``extras``, each a float
-array: ``x_contact`` (1, 1.0 while the tip touches the plate), ``normal_force`` and
+array (logged with the loop's ``x_`` prefix): ``contact`` (1, 1.0 while the tip touches the
+plate), ``normal_force`` and
 ``tangential_force`` (1 each, N, MuJoCo's contact force on the tool), ``plate_stiffness`` (1,
 N/m), ``plate_deflection`` (1, m, along the normal into the plate: ``F = k x``), ``plate_pos`` (3,
 loaded top-surface centre), ``plate_normal`` (3, world, facing the tool), ``tip_on_plate`` (3, the
@@ -158,7 +159,7 @@ class SurfaceScene:
                 mujoco.mj_contactForce(model, data, i, buf)
                 touching, fn, ft = 1.0, fn + buf[0], ft + math.hypot(buf[1], buf[2])
         return {
-            "x_contact": np.array([touching]),
+            "contact": np.array([touching]),
             "normal_force": np.array([fn]),
             "tangential_force": np.array([ft]),
             "plate_stiffness": np.array([model.jnt_stiffness[self._joint]]),
