@@ -44,6 +44,7 @@ def _m(q, qd, **extras):
 
 def _tasks(robot, q):
     target = robot.frame_pose(robot.q_home, "tool")
+    pose = robot.pose(robot.q_home, "tool")
     gain = SwitchingGain(GainParams(law="m5", W=[0.01, 1.0, 1.0]), 0.002, rows=3)
     return [
         FrameTask("tool", kp=10.0, kd=6.0, target=target),
@@ -59,16 +60,29 @@ def _tasks(robot, q):
         ApproachTask(eps_d=0.002, K_d1=2.5, u_plus=0.65),
         BoundaryTask([0.0, 0.0, 0.0], [0.2, 0.25, 0.35], 4.0, 1.6, 0.65),
         PlaneTask.canvas(0.1, -0.3, 0.6, 0.1, K=0.5, u_plus=0.2),
+        # the papers' readings (000, 002): rpy pose, analytic Jacobian, other drifts
+        FrameTask("tool", 5.0, 3.0, orientation="rpy", target=pose, name="rpy"),
+        FrameTask("tool", 5.0, 3.0, [0, 0, 0, 1, 1, 0], orientation="rpy", name="rp", target=pose),
+        FrameTask("panda_link6", 5.0, 3.0, "position", orientation="rpy", name="l6", target=pose),
+        FrameTask("tool", 5.0, 3.0, orientation="rpy", drift="backward", Ts=1e-6, name="rpy_bd"),
+        FrameTask("tool", 5.0, 3.0, drift="backward", Ts=1e-6, name="log_bd", target=target),
+        FrameTask("tool", 5.0, 3.0, orientation="rpy", drift="switching", u_plus=0.1, name="sw"),
     ]
 
 
-@pytest.mark.parametrize("k", range(11))
+N_TASKS = 17
+
+
+@pytest.mark.parametrize("k", range(N_TASKS))
 def test_rows_are_the_derivative_of_the_output(panda, k):
     """mink's test_jacobians, for every task: ``A`` is the derivative of the output in the
     variable the task is written in (``q`` for order 2, ``qd`` for order 1: ``L_g phi``), and
-    the drift subtracted in ``b`` is ``d/dt (A) qd``, a finite difference along ``qd``."""
+    the drift subtracted in ``b`` is ``d/dt (A) qd``, a finite difference along ``qd`` (for
+    the backward drift, 000 pseudo-code line 6, that of two ticks ``Ts = h`` apart)."""
     q, qd = _state(panda, seed=k)
     task = _tasks(panda, q)[k]
+    if isinstance(task, FrameTask) and task.target is None:
+        task.set_target(panda.pose(panda.q_home, "tool"))
     m = _m(q, qd)
     A = task.compute(panda, m).A
     h = 1e-6
@@ -83,11 +97,20 @@ def test_rows_are_the_derivative_of_the_output(panda, k):
             plus, minus = task.output(panda, _m(q, qd + dq)), task.output(panda, _m(q, qd - dq))
         fd[:, j] = (plus - minus) / (2 * h)
     np.testing.assert_allclose(A, fd, atol=1e-7, err_msg=repr(task))
+    mode = getattr(task, "drift_mode", "exact")
+    if mode == "switching":  # no Jdot qd: b carries the switching term (test_tasks_frame.py)
+        return
+    if mode == "backward":  # two ticks h apart: the backward difference of J, times qd
+        task.reset()
+        task.compute(panda, _m(q - h * qd, qd))
+        task.compute(panda, m)
     drift = task.drift(panda, m)
     if task.order == 2:
         a_plus = task.compute(panda, _m(q + h * qd, qd)).A
         a_minus = task.compute(panda, _m(q - h * qd, qd)).A
-        np.testing.assert_allclose(drift, (a_plus - a_minus) / (2 * h) @ qd, atol=1e-7)
+        tol = 1e-5 if mode == "backward" else 1e-7  # first order in h
+        fd_drift = (a_plus - a_minus) / (2 * h) @ qd
+        np.testing.assert_allclose(drift, fd_drift, atol=tol, rtol=tol / 10, err_msg=repr(task))
     else:
         assert drift is None  # sliding-mode rows do not subtract L_f phi (000 eq. (11))
 

@@ -16,8 +16,9 @@ active while ``phi > 0`` (:class:`JointLimitTask`, :class:`JointSpeedLimitTask`,
 
 from stc.tasks.base import TaskBase
 from stc.tasks.constraints import ApproachTask, BoundaryTask, ForceTask, PlaneTask
-from stc.tasks.frame import FrameTask, PostureTask
+from stc.tasks.frame import FrameTask
 from stc.tasks.limits import JointLimitTask, JointSpeedLimitTask
+from stc.tasks.posture import PostureTask
 from stc.tasks.stack import Stack
 
 __all__ = [

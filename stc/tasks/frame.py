@@ -1,7 +1,8 @@
-"""Equality tasks of order 2, in acceleration form: a frame's pose and the joint posture.
+"""A frame's pose as an equality task of order 2, in acceleration form.
 
-:class:`FrameTask` (the tracking level of 000 eq. (29)-(30), with the log-map orientation error
-and the geometric Jacobian instead of the paper's roll-pitch-yaw and analytic Jacobian):
+:class:`FrameTask`, the tracking level of 000 eq. (29)-(30). By default (``orientation="log"``)
+with the log-map orientation error and the geometric Jacobian instead of the paper's
+roll-pitch-yaw and analytic Jacobian:
 
 - pose error, world axes: ``e = [p_ref - p; log(R_ref R^T)]`` (``log`` the rotation vector of
   the SO(3) log map, so that ``R_ref = exp([e_R]x) R``);
@@ -12,12 +13,20 @@ and the geometric Jacobian instead of the paper's roll-pitch-yaw and analytic Ja
   rotated into the frame's axes, ``J_l qdd = R^T (a_c - Jdot_w qd)`` (``J_l = R^T J_w`` per
   3-block), whose drift is the exact ``d/dt(J_l qd) - J_l qdd`` (:meth:`FrameTask.drift`).
 
-The mask then selects rows in those axes (``"position"``: 0-2, ``"orientation"``: 3-5). Near the
-target ``d/dt e_R = omega_ref - omega`` to first order, so the error dynamics are
-``e_dd + K_d e_d + K_p e = 0`` there.
+The papers' readings, as options (:mod:`stc.tasks.pose`):
 
-:class:`PostureTask` (000 eq. (31)): ``I qdd = K_p (q_t - q) - K_d qd``, ``q_t`` the robot's
-``q_home`` unless a target is set.
+- ``orientation="rpy"``: the pose ``p = [x y z roll pitch yaw]``, ``e = p_ref - p`` with the
+  angles wrapped, rows with the analytic Jacobian ``J`` (000 eq. (29), 002 eq. (19), (23));
+- ``drift="backward"``: ``Jdot`` by a backward difference of ``J`` (000 pseudo-code line 6);
+  ``drift="switching"``: ``b = a_c + sign(e_dot + (K_p/K_d) e) u+`` instead of ``a_c - Jdot qd``
+  (002 eq. (19), (23); ``e_dot = v_ref - J qd``);
+- ``target_rates="backward"``: ``v_ref``, ``a_ref`` from successive targets by backward
+  differences, once per ``compute`` (000 pseudo-code lines 4-5).
+
+The mask then selects rows in those axes (``"position"``: 0-2, ``"orientation"``: 3-5; with
+``"rpy"`` e.g. ``[0, 0, 0, 1, 1, 0]``, roll and pitch: 002's ``M_2``). Near the target
+``d/dt e_R = omega_ref - omega`` to first order, so the error dynamics are
+``e_dd + K_d e_d + K_p e = 0`` there.
 """
 
 from __future__ import annotations
@@ -25,16 +34,20 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from stc.errors import InputValueError, RobotModelError, ShapeError, StateError
+from stc.errors import InputValueError, RobotModelError, StateError
+from stc.filters import BackwardDifference
 from stc.hierarchy import Task
 from stc.measurement import Measurement
 from stc.robot import Robot
-from stc.rotations import is_rotation
-from stc.tasks.base import TaskBase, gain_vector, velocity_drift_local
+from stc.rotations import is_rotation, wrap_angle
+from stc.tasks.base import TaskBase, gain_vector, positive_number, velocity_drift_local
+from stc.tasks.pose import ORIENTATIONS, PoseDifference, rpy_about, rpy_drift
 from stc.validate import as_finite
 
 MASKS = {"position": (True,) * 3 + (False,) * 3, "orientation": (False,) * 3 + (True,) * 3}
 REFERENCES = ("world", "local")
+DRIFTS = ("exact", "backward", "switching")
+TARGET_RATES = ("given", "backward")
 
 
 def _mask(mask) -> np.ndarray:
@@ -66,38 +79,111 @@ class FrameTask(TaskBase):
 
     Args:
         frame: a frame of the robot (``robot.frames``), checked at the first ``compute``.
-        kp: stiffness gain, 1/s^2, scalar or per row of ``[x y z rx ry rz]`` (world axes).
-        kd: damping gain, 1/s, scalar or 6.
+        kp: stiffness gain, 1/s^2, scalar or per row of ``[x y z rx ry rz]`` (world axes; with
+            ``"rpy"``, of ``[x y z roll pitch yaw]``).
+        kd: damping gain, 1/s, scalar or 6 (``> 0`` with ``drift="switching"``).
         mask: ``None`` (six rows), ``"position"``, ``"orientation"`` or 6 booleans, in the axes
-            of ``reference``.
+            of ``reference`` (or the coordinates of ``"rpy"``).
         reference: ``"world"`` (world-aligned axes at the frame origin) or ``"local"`` (the
-            frame's axes): the axes of the rows.
-        target: the target pose (4x4), or ``None`` until :meth:`set_target`.
+            frame's axes): the axes of the rows; ``"local"`` only with ``"log"`` and the exact
+            drift.
+        target: the target pose (4x4; with ``"rpy"`` the 6-vector), or ``None`` until
+            :meth:`set_target`.
         name: defaults to ``frame``.
+        orientation: ``"log"`` (default) or ``"rpy"`` (the papers' pose vector).
+        drift: ``"exact"`` (default, Pinocchio), ``"backward"`` (000 pseudo-code line 6) or
+            ``"switching"`` (002 eq. (19), (23), with ``u_plus``).
+        u_plus: the switching gain, scalar or 6 (``>= 0``), for ``drift="switching"``.
+        target_rates: ``"given"`` (default: :meth:`set_target`'s velocity and acceleration)
+            or ``"backward"`` (differenced from successive targets, 000 pseudo-code lines 4-5).
+        Ts: s, the period of the backward differences (``drift`` or ``target_rates``).
     """
 
     order = 2
 
-    def __init__(self, frame: str, kp, kd, mask=None, reference="world", target=None, name=None):
+    def __init__(
+        self,
+        frame: str,
+        kp,
+        kd,
+        mask=None,
+        reference="world",
+        target=None,
+        name=None,
+        *,
+        orientation="log",
+        drift="exact",
+        u_plus=None,
+        target_rates="given",
+        Ts=None,
+    ):
         super().__init__(name if name is not None else str(frame))
         if not isinstance(frame, str):
             raise RobotModelError(f"FrameTask frame: expected a frame name, got {frame!r}")
-        if reference not in REFERENCES:
-            raise InputValueError(f"FrameTask reference: {reference!r} is not one of {REFERENCES}")
+        for key, value, valid in (
+            ("reference", reference, REFERENCES),
+            ("orientation", orientation, ORIENTATIONS),
+            ("drift", drift, DRIFTS),
+            ("target_rates", target_rates, TARGET_RATES),
+        ):
+            if value not in valid:
+                raise InputValueError(f"FrameTask {key}: {value!r} is not one of {valid}")
+        if reference == "local" and (orientation, drift) != ("log", "exact"):
+            raise InputValueError(
+                f"FrameTask reference: 'local' needs orientation='log' and drift='exact', "
+                f"got {orientation!r} and {drift!r}"
+            )
         self.frame, self.reference = frame, reference
+        self.orientation, self.drift_mode, self.target_rates = orientation, drift, target_rates
         self.kp = gain_vector(f"task {self.name!r}.kp", kp, 6)
-        self.kd = gain_vector(f"task {self.name!r}.kd", kd, 6)
+        self.kd = gain_vector(f"task {self.name!r}.kd", kd, 6, positive=drift == "switching")
+        self.u_plus = None
+        if drift == "switching":
+            if u_plus is None:
+                raise InputValueError(f"task {self.name!r}.u_plus: drift='switching' needs it")
+            self.u_plus = gain_vector(f"task {self.name!r}.u_plus", u_plus, 6)
+        elif u_plus is not None:
+            raise InputValueError(f"task {self.name!r}.u_plus: only with drift='switching'")
+        backward = drift == "backward" or target_rates == "backward"
+        if backward:
+            if Ts is None:
+                raise InputValueError(f"task {self.name!r}.Ts: the backward differences need it")
+            Ts = positive_number(f"task {self.name!r}.Ts", Ts)
+        self.Ts = Ts
+        # the derivative memory the task owns (reset() clears it)
+        self.d_J = BackwardDifference(Ts) if drift == "backward" else None  # line 6
+        rates = target_rates == "backward"
+        self.d_ref = PoseDifference(Ts, orientation) if rates else None  # line 4
+        self.dd_ref = BackwardDifference(Ts) if rates else None  # line 5
         self.mask = _mask(mask)
         self.rows = np.flatnonzero(self.mask)
         self.target: np.ndarray | None = None
         self.v_ref, self.a_ref = np.zeros(6), np.zeros(6)
+        self.pose: np.ndarray | None = None  # the last compute's pose (4x4 or 6) and error
+        self.e: np.ndarray | None = None
+        self.last_drift: np.ndarray | None = None  # what b carried instead of - Jdot qd
         if target is not None:
             self.set_target(target)
 
     def set_target(self, pose, velocity=None, acceleration=None) -> None:
-        """Target pose (4x4, world), and its twist ``[p_dot; omega]`` and its derivative (world
-        axes, zero if ``None``): the ``p_ref, pd_ref, pdd_ref`` of 000 eq. (30)."""
-        self.target = _rigid(f"task {self.name!r} target", pose).copy()
+        """Target pose (4x4, world; with ``"rpy"`` the 6-vector ``[x y z roll pitch yaw]``),
+        and its rate and the rate's derivative (6-vectors: the twist ``[p_dot; omega]``, world
+        axes, or ``d/dt [x y z roll pitch yaw]``; zero if ``None``): the ``p_ref, pd_ref,
+        pdd_ref`` of 000 eq. (30). With ``target_rates="backward"`` the rates are not given:
+        :meth:`compute` differences the targets."""
+        field = f"task {self.name!r} target"
+        backward = self.target_rates == "backward"
+        if backward and (velocity is not None or acceleration is not None):
+            raise InputValueError(
+                f"task {self.name!r}: target_rates='backward' derives the velocity and "
+                "acceleration; give only the pose"
+            )
+        if self.orientation == "rpy":
+            self.target = as_finite(field, pose, shape=(6,)).copy()
+        else:
+            self.target = _rigid(field, pose).copy()
+        if backward:
+            return
         self.v_ref = (
             np.zeros(6) if velocity is None else as_finite("velocity", velocity, shape=(6,))
         )
@@ -109,40 +195,93 @@ class FrameTask(TaskBase):
 
     def set_target_from(self, robot: Robot, q) -> None:
         """Target the frame's pose at the configuration ``q``, at rest."""
-        self.set_target(robot.frame_pose(q, self.frame))
+        if self.orientation == "rpy":
+            self.set_target(robot.pose(q, self.frame))
+        else:
+            self.set_target(robot.frame_pose(q, self.frame))
 
-    def error(self, robot: Robot, q) -> np.ndarray:
-        """``e = [p_ref - p; log(R_ref R^T)]``, world axes (all six rows)."""
+    def _target(self) -> np.ndarray:
         if self.target is None:
             raise StateError(f"task {self.name!r}: no target; call set_target(pose) first")
-        T = robot.frame_pose(q, self.frame)
-        e_R = pin.log3(self.target[:3, :3] @ T[:3, :3].T)
-        return np.concatenate([self.target[:3, 3] - T[:3, 3], e_R])
+        return self.target
+
+    def _pose_error(self, pose: np.ndarray) -> np.ndarray:
+        target = self._target()
+        if self.orientation == "rpy":
+            e = target - pose
+            e[3:] = wrap_angle(e[3:])  # roll near +-pi: compare angles, not numbers
+            return e
+        e_R = pin.log3(target[:3, :3] @ pose[:3, :3].T)
+        return np.concatenate([target[:3, 3] - pose[:3, 3], e_R])
+
+    def error(self, robot: Robot, q) -> np.ndarray:
+        """``e = [p_ref - p; log(R_ref R^T)]``, world axes; with ``"rpy"`` ``p_ref - p``, the
+        angles wrapped (all six rows)."""
+        self._target()
+        if self.orientation == "rpy":
+            return self._pose_error(robot.pose(q, self.frame))
+        return self._pose_error(robot.frame_pose(q, self.frame))
 
     def compute(self, robot: Robot, m: Measurement) -> Task:
-        """``A = J[rows]``, ``b = (a_c - Jdot qd)[rows]`` (000 eq. (29)-(30)), acceleration form."""
-        e = self.error(robot, m.q)
-        Jw = robot.frame_jacobian(m.q, self.frame, "world")
-        drift_w = robot.frame_jdot_qd(m.q, m.qd, self.frame)
-        a_c = self.a_ref + self.kd * (self.v_ref - Jw @ m.qd) + self.kp * e  # 000 eq. (30)
+        """``A = J[rows]``, ``b = (a_c - Jdot qd)[rows]`` (000 eq. (29)-(30)), acceleration form
+        (``b = (a_c + sign(e_dot + K_p/K_d e) u+)[rows]`` with the switching drift)."""
+        self._target()
+        if self.orientation == "rpy":
+            J, pose = robot.frame_state(m.q, self.frame)[1:]  # analytic Jacobian, rpy pose
+        else:
+            J, pose = (
+                robot.frame_jacobian(m.q, self.frame, "world"),
+                robot.frame_pose(m.q, self.frame),
+            )
+        e = self._pose_error(pose)
+        self.pose, self.e = pose, e
+        if self.d_ref is not None and self.dd_ref is not None:
+            self.v_ref = self.d_ref.update(self.target)  # 000 pseudo-code line 4
+            self.a_ref = self.dd_ref.update(self.v_ref)  # 000 pseudo-code line 5
+        e_dot = self.v_ref - J @ m.qd
+        a_c = self.a_ref + self.kd * e_dot + self.kp * e  # 000 eq. (30)
+        if self.u_plus is not None:  # 002 eq. (19), (23): the switching term for - Jdot qd
+            sw = np.sign(e_dot + self.kp / self.kd * e) * self.u_plus
+            self.last_drift = -sw
+            return Task(J[self.rows], (a_c + sw)[self.rows], self.name)
+        if self.d_J is not None:
+            drift = self.d_J.update(J) @ m.qd  # 000 pseudo-code line 6
+        elif self.orientation == "rpy":
+            drift = rpy_drift(robot, m.q, m.qd, self.frame, pose)
+        else:
+            drift = robot.frame_jdot_qd(m.q, m.qd, self.frame)
+        self.last_drift = drift
         if self.reference == "world":
-            A, b = Jw, a_c - drift_w  # 000 eq. (29)
+            A, b = J, a_c - drift  # 000 eq. (29)
         else:  # the same equations in the frame's axes: R^T per 3-block
-            R = robot.frame_pose(m.q, self.frame)[:3, :3]
+            R = pose[:3, :3]
             A = robot.frame_jacobian(m.q, self.frame, "local")
-            r = a_c - drift_w
+            r = a_c - drift
             b = np.concatenate([R.T @ r[:3], R.T @ r[3:]])
         return Task(A[self.rows], b[self.rows], self.name)
 
     def drift(self, robot: Robot, m: Measurement) -> np.ndarray:
-        """``d/dt (J qd) - J qdd`` of the rows: ``Jdot_w qd``, or its local reading."""
+        """``d/dt (J qd) - J qdd`` of the rows: ``Jdot_w qd``, its local reading, or that of the
+        analytic Jacobian (``"rpy"``). For the backward and switching drifts, the term the last
+        :meth:`compute` put in ``b`` in its place (``b = a_c - drift``)."""
+        if self.drift_mode != "exact":
+            if self.last_drift is None:
+                raise StateError(f"task {self.name!r}: drift {self.drift_mode!r} before compute")
+            return self.last_drift[self.rows]
+        if self.orientation == "rpy":
+            pose = robot.pose(m.q, self.frame)
+            return rpy_drift(robot, m.q, m.qd, self.frame, pose)[self.rows]
         if self.reference == "world":
             return robot.frame_jdot_qd(m.q, m.qd, self.frame)[self.rows]
         return velocity_drift_local(robot, m.q, m.qd, self.frame)[1][self.rows]
 
     def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
         """The pose about ``at`` (default ``m.q``): world ``[p; log(R R_at^T)]``, local
-        ``[R_at^T p; log(R_at^T R)]``; its derivative in ``q`` at ``at`` is ``A``."""
+        ``[R_at^T p; log(R_at^T R)]``, rpy ``[p; rpy]`` with the angles within pi of those at
+        ``at``; its derivative in ``q`` at ``at`` is ``A``."""
+        if self.orientation == "rpy":
+            at_pose = robot.pose(m.q if at is None else at, self.frame)
+            return rpy_about(robot.pose(m.q, self.frame), at_pose)[self.rows]
         T = robot.frame_pose(m.q, self.frame)
         T0 = robot.frame_pose(m.q if at is None else at, self.frame)
         R, R0 = T[:3, :3], T0[:3, :3]
@@ -152,54 +291,29 @@ class FrameTask(TaskBase):
             y = np.concatenate([R0.T @ T[:3, 3], pin.log3(R0.T @ R)])
         return y[self.rows]
 
+    def reset(self) -> None:
+        """Forget the derivative memory (the backward differences of ``J`` and the target)."""
+        for f in (self.d_J, self.d_ref, self.dd_ref):
+            if f is not None:
+                f.reset()
+        if self.target_rates == "backward":
+            self.v_ref, self.a_ref = np.zeros(6), np.zeros(6)
+        self.last_drift = None
+
     def _fields(self) -> str:
-        rows = "".join("xyzXYZ"[i] for i in self.rows)
+        axes = "xyzRPY" if self.orientation == "rpy" else "xyzXYZ"
+        rows = "".join(axes[i] for i in self.rows)
+        extra = "".join(
+            f", {k}={v!r}"
+            for k, v, default in (
+                ("orientation", self.orientation, "log"),
+                ("drift", self.drift_mode, "exact"),
+                ("target_rates", self.target_rates, "given"),
+            )
+            if v != default
+        )
         return (
             f"frame={self.frame!r}, kp={self.kp.tolist()}, kd={self.kd.tolist()}, rows={rows!r}, "
             f"reference={self.reference!r}, target={'set' if self.target is not None else None}"
+            + extra
         )
-
-
-class PostureTask(TaskBase):
-    """Joint posture, 000 eq. (31): ``I qdd = K_p (q_t - q) - K_d qd`` (acceleration form).
-
-    Args:
-        kp: 1/s^2, scalar or per joint.
-        kd: 1/s, scalar or per joint.
-        target: the posture ``q_t``; ``None``: the robot's ``q_home``.
-        name: defaults to ``"posture"``.
-    """
-
-    order = 2
-
-    def __init__(self, kp, kd, target=None, name="posture"):
-        super().__init__(name)
-        self.kp = gain_vector(f"task {name!r}.kp", kp)
-        self.kd = gain_vector(f"task {name!r}.kd", kd)
-        self.target = None if target is None else as_finite(f"task {name!r}.target", target, ndim=1)
-
-    def set_target(self, q) -> None:
-        self.target = as_finite(f"task {self.name!r}.target", q, ndim=1)
-
-    def _target(self, robot: Robot) -> np.ndarray:
-        q_t = robot.q_home if self.target is None else self.target
-        if q_t.shape != (robot.n,):
-            raise ShapeError(f"task {self.name!r}.target", f"({robot.n},)", q_t.shape)
-        for g in (self.kp, self.kd):
-            if g.ndim == 1 and g.shape != (robot.n,):
-                raise ShapeError(f"task {self.name!r} gains", f"() or ({robot.n},)", g.shape)
-        return q_t
-
-    def compute(self, robot: Robot, m: Measurement) -> Task:
-        b = self.kp * (self._target(robot) - m.q) - self.kd * m.qd  # 000 eq. (31)
-        return Task(np.eye(robot.n), b, self.name)
-
-    def drift(self, robot: Robot, m: Measurement) -> np.ndarray:
-        return np.zeros(robot.n)
-
-    def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
-        return m.q.copy()
-
-    def _fields(self) -> str:
-        target = "home" if self.target is None else "set"
-        return f"kp={self.kp.tolist()}, kd={self.kd.tolist()}, target={target}"
