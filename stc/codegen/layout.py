@@ -6,10 +6,10 @@ Python controller keeps between ticks lives in one float vector, in this order:
 ==============  =========  ===============================================================
 field           size       the controller's attribute
 ==============  =========  ===============================================================
-``sigma_prev``  3          ``d_sigma.prev`` (000 pseudo-code line 7)
-``J_prev``      6 n        ``d_J.prev``, row-major (line 6)
-``pref_prev``   6          ``d_ref.prev`` (line 4)
-``pdref_prev``  6          ``dd_ref.prev`` (line 5)
+``sigma_prev``  3          ``force.d_sigma.prev`` (000 pseudo-code line 7)
+``J_prev``      6 n        ``tracking.d_J.prev``, row-major (line 6)
+``pref_prev``   6          ``tracking.d_ref.prev`` (line 4)
+``pdref_prev``  6          ``tracking.dd_ref.prev`` (line 5)
 ``qd_cmd``      n          ``integrator.qd`` (line 23)
 ``q_cmd``       n          ``integrator.q``
 ``adapted``     1 or 3     ``gain.adapted`` (M5 only: Wbar per row, or the scalar u+)
@@ -18,6 +18,9 @@ field           size       the controller's attribute
 ``count``       1          ``gain.samples`` (M5): samples seen since ``reset``
 ``first``       1          1 while the backward differences have no previous sample
 ==============  =========  ===============================================================
+
+``force`` and ``tracking`` are the controller's tasks (:mod:`stc.tasks`), which own their
+derivative memory; ``gain`` is the force task's ``gain_law``.
 
 ``SwitchingGain`` keeps its signs in a ring buffer (row ``j % w`` for sample ``j``); the graph
 shifts a window instead, which needs no index arithmetic. The zero padding is neutral for
@@ -72,10 +75,15 @@ class TickLayout:
         return out
 
 
+def _differences(c) -> tuple:
+    """The backward differences of the controller's tasks, in the layout's order."""
+    return (c.force.d_sigma, c.tracking.d_J, c.tracking.d_ref, c.tracking.dd_ref)
+
+
 def state_from_controller(layout: TickLayout, c, out: np.ndarray) -> None:
     """Write the state of controller ``c`` (a ``SurfaceTreatment``) into ``out``."""
     s, n = layout.slices(), layout.n
-    prevs = (c.d_sigma.prev, c.d_J.prev, c.d_ref.prev, c.dd_ref.prev)
+    prevs = tuple(f.prev for f in _differences(c))
     first = prevs[0] is None
     if any((p is None) != first for p in prevs):
         raise StateError("compiled tick: the controller's backward differences are out of step")
@@ -88,7 +96,7 @@ def state_from_controller(layout: TickLayout, c, out: np.ndarray) -> None:
     out[s["qd_cmd"]] = c.integrator.qd
     out[s["q_cmd"]] = c.integrator.q
     if layout.law == "m5":
-        g, w = c.gain, layout.window
+        g, w = c.force.gain_law, layout.window
         out[s["adapted"]] = g.adapted
         k = min(g.samples, w)
         signs = out[s["signs"]].reshape(w, 3)
@@ -102,17 +110,18 @@ def state_to_controller(layout: TickLayout, state: np.ndarray, c) -> None:
     """Load ``state`` into controller ``c`` (a ``SurfaceTreatment``)."""
     s, n = layout.slices(), layout.n
     if state[s["first"]][0] > 0.5:
-        for f in (c.d_sigma, c.d_J, c.d_ref, c.dd_ref):
+        for f in _differences(c):
             f.prev = None
     else:
-        c.d_sigma.prev = state[s["sigma_prev"]].copy()
-        c.d_J.prev = state[s["J_prev"]].reshape(6, n).copy()
-        c.d_ref.prev = state[s["pref_prev"]].copy()
-        c.dd_ref.prev = state[s["pdref_prev"]].copy()
+        d_sigma, d_J, d_ref, dd_ref = _differences(c)
+        d_sigma.prev = state[s["sigma_prev"]].copy()
+        d_J.prev = state[s["J_prev"]].reshape(6, n).copy()
+        d_ref.prev = state[s["pref_prev"]].copy()
+        dd_ref.prev = state[s["pdref_prev"]].copy()
     c.integrator.qd = state[s["qd_cmd"]].copy()
     c.integrator.q = state[s["q_cmd"]].copy()
     if layout.law == "m5":
-        g, w = c.gain, layout.window
+        g, w = c.force.gain_law, layout.window
         g.adapted = state[s["adapted"]].copy()
         g.samples = int(state[s["count"]][0])
         k = min(g.samples, w)
@@ -120,10 +129,11 @@ def state_to_controller(layout: TickLayout, state: np.ndarray, c) -> None:
         g.signs = np.zeros((w, 3))
         for i, j in enumerate(range(g.samples - k, g.samples)):
             g.signs[j % w] = signs[w - k + i]
-    # the last gain, only reported by c.gain.state: a function of the state, as after reset
-    p = c.gain.p
-    c.gain.gain = (
-        c.gain.adapted * (p.u_plus if p.per_row else c.gain.W)
+    # the last gain, only reported by the gain's state: a function of the state, as after reset
+    gain = c.force.gain_law
+    p = gain.p
+    gain.gain = (
+        gain.adapted * (p.u_plus if p.per_row else gain.W)
         if layout.law == "m5"
-        else (c.gain.W * p.u_plus)
+        else (gain.W * p.u_plus)
     )

@@ -95,8 +95,9 @@ class ForceTask(TaskBase):
         ).copy()
         self.frame = frame
         self.d_sigma = BackwardDifference(gain_law.Ts)  # 000 pseudo-code line 7
-        self.phi = np.zeros(k)
+        self.phi = np.zeros(k)  # the last compute's phi, sigma and gain g, for a log
         self.sigma = np.zeros(k)
+        self.gain = np.zeros(k)
 
     def reset(self) -> None:
         self.d_sigma.reset()
@@ -107,7 +108,7 @@ class ForceTask(TaskBase):
             raise InputValueError(f"task {self.name!r} needs the F/T wrench (000 eq. (23)-(25))")
         self.sigma = m.wrench[self.rows] - self.target  # 000 eq. (23)-(25)
         self.phi = self.sigma + self.Kc * self.d_sigma.update(self.sigma)  # 000 eq. (22)
-        g = self.gain_law.update(self.phi)  # 000 eq. (13)-(17)
+        self.gain = g = self.gain_law.update(self.phi)  # 000 eq. (13)-(17)
         Jn = robot.frame_jacobian(m.q, self.frame, "local")
         A = -self.Kc[:, None] * Jn[self.rows]  # 000 eq. (27), sign: module docstring
         return equality_smc_task(A, self.phi, g, self.name)  # 000 eq. (27)

@@ -8,6 +8,12 @@ Level 2, tracking (000 eq. (29)-(30)): ``A_2 = J`` (analytic, RPY),
 Level 3, home posture (000 eq. (31)): ``A_3 = I``, ``b_3 = -K_3v qd + K_3p (q0 - q)``.
 ``qdd_c`` is integrated once into the joint velocity command (pseudo-code line 23).
 
+The rows come from :mod:`stc.tasks`: :class:`~stc.tasks.ForceTask` (Level 1),
+:class:`~stc.tasks.FrameTask` in the paper's reading (``orientation="rpy"``,
+``drift="backward"``, ``target_rates="backward"``: Level 2), :class:`~stc.tasks.PostureTask`
+(Level 3), in a :class:`~stc.tasks.Stack`. This module keeps what is 000's own: the parameters
+of the gain law, the circle reference, the rank abort of section 4.4 and the metrics.
+
 Sign of Level 1. stc's wrench is what the environment exerts on the tool, in the tool frame
 (z out of the flange, into the surface), so pressing deeper makes ``F_z`` more negative and
 tilting the face makes a restoring torque: ``dF/ds = -K_s`` with ``K_s > 0``. The paper folds
@@ -29,13 +35,12 @@ import numpy as np
 from stc.controllers import register_controller
 from stc.controllers.base import AccelerationIntegrator, solution_info
 from stc.errors import ConfigError, InputValueError, RunAborted
-from stc.filters import BackwardDifference
 from stc.gains import GainParams, SwitchingGain, chattering_band
-from stc.hierarchy import Hierarchy, Level, Resolver, Task
+from stc.hierarchy import Resolver
 from stc.measurement import Command, Measurement
 from stc.robot import Robot
-from stc.rotations import rpy_to_matrix, wrap_angle
-from stc.smc import equality_smc_task
+from stc.rotations import rpy_to_matrix
+from stc.tasks import ForceTask, FrameTask, PostureTask, Stack
 
 H_ROWS = (2, 3, 4)  # 000 eq. (26): z, alpha, beta of [v; w] in the tool frame (contiguous)
 
@@ -83,19 +88,28 @@ class SurfaceTreatment:
             raise ConfigError("controller.q0", f"needs {robot.n} values, got {len(params.q0)}")
         self.robot, self.p, self.resolver, self.Ts = robot, params, resolver, float(Ts)
         self.integrator = AccelerationIntegrator(Ts, "velocity")  # pseudo-code line 23
-        self.gain = SwitchingGain(params.gains, Ts, rows=3)
-        self.Kc = np.asarray(params.Kc)
-        self.q0 = np.asarray(params.q0)
-        self.d_sigma, self.d_J = BackwardDifference(Ts), BackwardDifference(Ts)
-        self.d_ref, self.dd_ref = BackwardDifference(Ts), BackwardDifference(Ts)
-        self.eye = np.eye(robot.n)  # level 3's A (000 eq. (31)), built once, never written
+        gain = SwitchingGain(params.gains, Ts, rows=3)  # 000 eq. (13)-(17)
+        # Level 1, 000 eq. (22)-(28): sigma = [F_z - F_z,ref, F_alpha, F_beta] (eq. (23)-(25))
+        self.force = ForceTask(H_ROWS, [params.Fz_ref, 0.0, 0.0], gain, params.Kc, "tool")
+        # Level 2, 000 eq. (29)-(30), the paper's reading: [x y z roll pitch yaw], J = T J_n,
+        # Jdot and the reference's rates by backward differences (pseudo-code lines 4-6)
+        self.tracking = FrameTask(
+            "tool",
+            params.K_Tp,
+            params.K_Tv,
+            name="tracking",
+            orientation="rpy",
+            drift="backward",
+            target_rates="backward",
+            Ts=Ts,
+        )
+        self.posture = PostureTask(params.K3p, params.K3v, target=params.q0)  # 000 eq. (31)
+        self.stack = Stack([[self.force], [self.tracking], [self.posture]])
         self.info: dict = {}
 
     def reset(self, m: Measurement) -> None:
         self.integrator.reset(m.q, m.qd)
-        self.gain.reset()
-        for f in (self.d_sigma, self.d_J, self.d_ref, self.dd_ref):
-            f.reset()
+        self.stack.reset()
         self.start = self.robot.pose(m.q)  # [x y z roll pitch yaw]
         self.t0 = m.t
         self.center = self.start[:2] + np.asarray(self.p.center_offset)
@@ -113,44 +127,29 @@ class SurfaceTreatment:
         return p
 
     def step(self, m: Measurement) -> Command:
-        P, robot = self.p, self.robot
-        F = m.wrench
-        if F is None:
+        if m.wrench is None:
             raise InputValueError("surface_treatment needs the F/T wrench (000 eq. (23)-(25))")
-        sigma = np.array([F[2] - P.Fz_ref, F[3], F[4]])  # 000 eq. (23)-(25)
-        phi = sigma + self.Kc * self.d_sigma.update(sigma)  # 000 eq. (22)
-        g = self.gain.update(phi)
-        Jn, J, pose = robot.tool_state(m.q)  # J_n, J = T J_n, p: one kinematics pass
-        A1 = -self.Kc[:, None] * Jn[H_ROWS[0] : H_ROWS[-1] + 1]  # 000 eq. (27), sign: docstring
-        level1 = equality_smc_task(A1, phi, g, "force")  # 000 eq. (27)
-        Jdot = self.d_J.update(J)  # pseudo-code line 6
-        p_ref = self.reference(m.t)
-        pd_ref = self.d_ref.update(p_ref)  # pseudo-code line 4
-        pdd_ref = self.dd_ref.update(pd_ref)  # pseudo-code line 5
-        e = p_ref - pose
-        e[3:] = wrap_angle(e[3:])  # roll near +-pi at the Sawyer home: compare angles, not numbers
-        pdd_c = pdd_ref + P.K_Tv * (pd_ref - J @ m.qd) + P.K_Tp * e  # 000 eq. (30)
-        level2 = Task(J, pdd_c - Jdot @ m.qd, "tracking")  # 000 eq. (29)
-        b3 = -P.K3v * m.qd + P.K3p * (self.q0 - m.q)  # 000 eq. (31)
-        level3 = Task(self.eye, b3, "posture")
-        sol = self.resolver.solve(Hierarchy([Level([level1]), Level([level2]), Level([level3])]))
+        self.tracking.set_target(self.reference(m.t))  # p_ref of 000 eq. (30)
+        hierarchy = self.stack.hierarchy(self.robot, m)  # 000 eq. (27), (29), (31)
+        sol = self.resolver.solve(hierarchy)
         if sol.level_ranks[0] < len(H_ROWS):
             # 000 section 4.4: L_g phi not full row rank (the resolver's own rank decision, the
             # rtol of 000 section 7): the constraints are not guaranteed, abort before moving
-            s = np.linalg.svd(A1, compute_uv=False)
+            s = np.linalg.svd(hierarchy.levels[0].tasks[0].A, compute_uv=False)
             raise RunAborted(
                 f"t = {m.t:.3f} s: Level 1 lost row rank (singular values {s.round(6)}, "
                 f"smallest/largest {s[-1] / s[0]:.2e}, rank {sol.level_ranks[0]} < 3): "
                 "singular configuration, 000 section 4.4"
             )
+        g = self.force.gain
         self.info = {
             **solution_info(sol),
-            "phi": phi,
-            "sigma": sigma,
+            "phi": self.force.phi,
+            "sigma": self.force.sigma,
             "gain": g,
             "band": chattering_band(g, self.Ts),  # 000 eq. (12)
-            "pose": pose,
-            "pose_ref": p_ref,
+            "pose": self.tracking.pose,
+            "pose_ref": self.tracking.target,
         }
         if not sol.found:
             return self.integrator.hold()
