@@ -18,6 +18,12 @@ hierarchy, at acceleration level, with the resolver the controller is given:
 - Level 3, home posture (6 rows, 000 eq. 31): the KR6 has no freedom left after levels 1-2
   except near singular poses, where it keeps the arm from drifting.
 
+The rows come from :mod:`stc.tasks`: two :class:`~stc.tasks.FrameTask` on the tool (the
+``"position"`` and ``"orientation"`` masks of the log reading, world axes) with ``Jdot_w qd`` by
+a backward difference of ``J_w`` (``drift="backward"``, 000 pseudo-code line 6), and a
+:class:`~stc.tasks.PostureTask`, in a :class:`~stc.tasks.Stack`. This package keeps what is
+001's own: the pass schedule, the force mapping, the learning law and the metrics.
+
 ``feedback = "command"`` (default) closes levels 1-2 on the integrator's commanded state, as an
 industrial arm's interpolator does: the servo then deflects under the grinding force, the
 ``delta_x`` of 001 eq. (12)-(13). ``"measured"`` closes them on the measured state (the double
@@ -31,13 +37,11 @@ import math
 from dataclasses import dataclass, field
 
 import numpy as np
-import pinocchio as pin
 
 from stc.controllers import register_controller
 from stc.controllers.base import AccelerationIntegrator, solution_info
 from stc.errors import ConfigError
-from stc.filters import BackwardDifference
-from stc.hierarchy import Hierarchy, Level, Resolver, Task
+from stc.hierarchy import Resolver
 from stc.measurement import Command, Measurement
 from stc.papers.p001_belt_grinding.force_mapping import (
     ETA,
@@ -55,6 +59,7 @@ from stc.papers.p001_belt_grinding.law import (
 from stc.papers.p001_belt_grinding.metrics import grinding_metrics
 from stc.papers.p001_belt_grinding.passes import PHASES, PassPlan, PassSchedule
 from stc.robot import Robot
+from stc.tasks import FrameTask, PostureTask, Stack
 
 
 @dataclass
@@ -126,9 +131,17 @@ class BeltGrinding:
         self.schedule = PassSchedule(params.path, params.passes, params.probe)
         self.samples = int(math.ceil(params.path.grind_s / self.Ts)) + 1
         w = 2.0 * math.pi * params.track_hz
-        self.Kp, self.Kv = w * w, 2.0 * w
+        self.Kp, self.Kv = w * w, 2.0 * w  # Levels 1-2: critically damped at track_hz
         self.integrator = AccelerationIntegrator(Ts, "position")
-        self.d_J = BackwardDifference(Ts)
+        # Level 1, the tool tip; Level 2, the orientation (the start one held); Level 3, the
+        # home posture (000 eq. (31)); Jdot_w qd by a backward difference (pseudo-code line 6)
+        kw = {"drift": "backward", "Ts": Ts}
+        self.tip = FrameTask("tool", self.Kp, self.Kv, "position", name="tip", **kw)
+        self.orientation = FrameTask(
+            "tool", self.Kp, self.Kv, "orientation", name="orientation", **kw
+        )
+        self.posture = PostureTask(params.K3p, params.K3v)  # the robot's q_home
+        self.stack = Stack([[self.tip], [self.orientation], [self.posture]])
         self.feed, self.n = np.asarray(params.path.feed), np.asarray(params.path.normal)
         self.info: dict = {}
 
@@ -139,10 +152,11 @@ class BeltGrinding:
                 "scenario.name", "belt_grinding reads the 1-D sensor 'force_1d' of the belt scene"
             )
         self.integrator.reset(m.q, m.qd)
-        self.d_J.reset()
+        self.stack.reset()
         T0 = self.robot.fk(m.q)
-        self.p0, self.R0 = T0[:3, 3].copy(), T0[:3, :3].copy()
-        self.q0 = self.robot.q_home.copy()
+        self.p0 = T0[:3, 3].copy()
+        self.orientation.set_target(T0)  # the start orientation, held
+        self.T_ref = T0.copy()  # Level 1's target: the start orientation (masked out), p_ref
         self.t0 = m.t
         self.workpiece, gains = P.gains_for(m)
         self.law = SlidingModeILC(gains, P.law, self.Ts, self.samples)
@@ -204,25 +218,12 @@ class BeltGrinding:
             w -= self.offset  # a positive offset is deeper: against the normal
         p_ref = self.p0 + u * self.feed + w * self.n
         v_ref, a_ref = ud * self.feed + wd * self.n, udd * self.feed + wdd * self.n
+        self.T_ref[:3, 3] = p_ref
+        zero = np.zeros(3)  # the orientation rows of Level 1 are masked out
+        self.tip.set_target(self.T_ref, np.r_[v_ref, zero], np.r_[a_ref, zero])
 
-        q, qd = self.integrator.state() if P.feedback == "command" else (m.q, m.qd)
-        T = robot.fk(q)
-        J = robot.jacobian(q, "world")
-        Jdot_qd = self.d_J.update(J) @ qd
-        v = J @ qd
-        b1 = a_ref + self.Kv * (v_ref - v[:3]) + self.Kp * (p_ref - T[:3, 3]) - Jdot_qd[:3]
-        e_o = pin.log3(self.R0 @ T[:3, :3].T)  # world-frame rotation back to the start
-        b2 = self.Kp * e_o - self.Kv * v[3:] - Jdot_qd[3:]
-        b3 = P.K3p * (self.q0 - q) - P.K3v * qd  # 000 eq. (31)
-        sol = self.resolver.solve(
-            Hierarchy(
-                [
-                    Level([Task(J[:3], b1, "tip")]),
-                    Level([Task(J[3:], b2, "orientation")]),
-                    Level([Task(np.eye(robot.n), b3, "posture")]),
-                ]
-            )
-        )
+        fb = m if P.feedback == "measured" else Measurement(m.t, *self.integrator.state())
+        sol = self.resolver.solve(self.stack.hierarchy(robot, fb))  # 000 eq. (29)-(31)
         self.info = {
             **solution_info(sol),
             "pass": ph.index,
