@@ -219,3 +219,20 @@ def test_the_default_reading_is_unchanged(panda):
     Jw = panda.frame_jacobian(q, "tool", "world")
     a_c = a + 2.0 * (v - Jw @ qd) + 3.0 * task.error(panda, q)
     assert np.array_equal(got.b, a_c - panda.frame_jdot_qd(q, qd, "tool"))
+
+
+def test_absent_rates_add_nothing_down_to_the_sign_of_zero():
+    """``v_ref`` and ``a_ref`` not given are ``-0.0``, the additive identity: the rows equal
+    ``K_p e - K_d v - Jdot qd`` bit for bit (001 wrote its orientation level that way). On the
+    KR6 at home, at rest, the log-map error has a ``-0.0`` that a ``+0.0`` rate would flip."""
+    kr6 = get_robot("kr6")
+    T = kr6.frame_pose(kr6.q_home, "tool")
+    task = FrameTask("tool", 3.0, 2.0, mask="orientation", drift="backward", Ts=TS, target=T)
+    m = _m(kr6.q_home, np.zeros(kr6.n))
+    got = task.compute(kr6, m).b  # at the target, at rest
+    e = task.error(kr6, m.q)[3:]
+    assert np.signbit(e).any() and not e[np.signbit(e)].any()  # a -0.0 in the error
+    v = (kr6.frame_jacobian(m.q, "tool", "world") @ m.qd)[3:]
+    want = 3.0 * e - 2.0 * v - np.zeros(3)
+    assert np.array_equal(np.signbit(got), np.signbit(want)) and np.array_equal(got, want)
+    assert np.signbit(task.v_ref).all() and not task.v_ref.any()

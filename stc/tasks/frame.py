@@ -50,6 +50,13 @@ DRIFTS = ("exact", "backward", "switching")
 TARGET_RATES = ("given", "backward")
 
 
+def _no_rate() -> np.ndarray:
+    """A rate not given: ``-0.0``, the additive identity of IEEE floats (``-0.0 + x == x`` for
+    every ``x``, ``+0.0 + -0.0`` is ``+0.0``), so that an absent ``v_ref`` or ``a_ref`` adds
+    nothing to eq. (30), bit for bit, down to the sign of a zero."""
+    return np.full(6, -0.0)
+
+
 def _mask(mask) -> np.ndarray:
     if mask is None:
         return np.ones(6, dtype=bool)
@@ -158,7 +165,7 @@ class FrameTask(TaskBase):
         self.mask = _mask(mask)
         self.rows = np.flatnonzero(self.mask)
         self.target: np.ndarray | None = None
-        self.v_ref, self.a_ref = np.zeros(6), np.zeros(6)
+        self.v_ref, self.a_ref = _no_rate(), _no_rate()
         self.pose: np.ndarray | None = None  # the last compute's pose (4x4 or 6) and error
         self.e: np.ndarray | None = None
         self.last_drift: np.ndarray | None = None  # what b carried instead of - Jdot qd
@@ -184,11 +191,9 @@ class FrameTask(TaskBase):
             self.target = _rigid(field, pose).copy()
         if backward:
             return
-        self.v_ref = (
-            np.zeros(6) if velocity is None else as_finite("velocity", velocity, shape=(6,))
-        )
+        self.v_ref = _no_rate() if velocity is None else as_finite("velocity", velocity, shape=(6,))
         self.a_ref = (
-            np.zeros(6)
+            _no_rate()
             if acceleration is None
             else as_finite("acceleration", acceleration, shape=(6,))
         )
@@ -297,7 +302,7 @@ class FrameTask(TaskBase):
             if f is not None:
                 f.reset()
         if self.target_rates == "backward":
-            self.v_ref, self.a_ref = np.zeros(6), np.zeros(6)
+            self.v_ref, self.a_ref = _no_rate(), _no_rate()
         self.last_drift = None
 
     def _fields(self) -> str:
