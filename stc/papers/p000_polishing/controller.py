@@ -8,11 +8,9 @@ Level 2, tracking (000 eq. (29)-(30)): ``A_2 = J`` (analytic, RPY),
 Level 3, home posture (000 eq. (31)): ``A_3 = I``, ``b_3 = -K_3v qd + K_3p (q0 - q)``.
 ``qdd_c`` is integrated once into the joint velocity command (pseudo-code line 23).
 
-The rows come from :mod:`stc.tasks`: :class:`~stc.tasks.ForceTask` (Level 1),
-:class:`~stc.tasks.FrameTask` in the paper's reading (``orientation="rpy"``,
-``drift="backward"``, ``target_rates="backward"``: Level 2), :class:`~stc.tasks.PostureTask`
-(Level 3), in a :class:`~stc.tasks.Stack`. This module keeps what is 000's own: the parameters
-of the gain law, the circle reference, the rank abort of section 4.4 and the metrics.
+The rows come from :mod:`stc.tasks` (a ``Stack`` of ``ForceTask``, ``FrameTask`` in the
+paper's reading :data:`PAPER_READING`, ``PostureTask``); 000's own parts stay here: the gain
+law's parameters, the circle reference, the rank abort of section 4.4, the metrics.
 
 Sign of Level 1. stc's wrench is what the environment exerts on the tool, in the tool frame
 (z out of the flange, into the surface), so pressing deeper makes ``F_z`` more negative and
@@ -20,7 +18,7 @@ tilting the face makes a restoring torque: ``dF/ds = -K_s`` with ``K_s > 0``. Th
 ``K_s`` into ``Wbar`` (eq. 28) and writes ``A_1 = K_c H J_n`` for its sensor's convention; with
 ours the folded stiffness is negative, hence ``A_1 = -K_c H J_n`` (docs/controllers/000.md).
 
-Derivatives are backward differences, as in the pseudo-code (lines 4-7). The reading of eq. (30)
+Derivatives are backward differences, as in the pseudo-code (lines 4-7); the reading of eq. (30)
 is the paper's equation (the pseudo-code's line 9 has the error signs flipped;
 docs/controllers/000.md).
 """
@@ -43,6 +41,9 @@ from stc.rotations import rpy_to_matrix
 from stc.tasks import ForceTask, FrameTask, PostureTask, Stack
 
 H_ROWS = (2, 3, 4)  # 000 eq. (26): z, alpha, beta of [v; w] in the tool frame (contiguous)
+#: Level 2 as 000 writes it: p = [x y z roll pitch yaw], J = T J_n (eq. (29)), Jdot and the
+#: reference's rates by backward differences (pseudo-code lines 4-6)
+PAPER_READING = {"orientation": "rpy", "drift": "backward", "target_rates": "backward"}
 
 
 @dataclass
@@ -91,18 +92,8 @@ class SurfaceTreatment:
         gain = SwitchingGain(params.gains, Ts, rows=3)  # 000 eq. (13)-(17)
         # Level 1, 000 eq. (22)-(28): sigma = [F_z - F_z,ref, F_alpha, F_beta] (eq. (23)-(25))
         self.force = ForceTask(H_ROWS, [params.Fz_ref, 0.0, 0.0], gain, params.Kc, "tool")
-        # Level 2, 000 eq. (29)-(30), the paper's reading: [x y z roll pitch yaw], J = T J_n,
-        # Jdot and the reference's rates by backward differences (pseudo-code lines 4-6)
-        self.tracking = FrameTask(
-            "tool",
-            params.K_Tp,
-            params.K_Tv,
-            name="tracking",
-            orientation="rpy",
-            drift="backward",
-            target_rates="backward",
-            Ts=Ts,
-        )
+        kw = {"name": "tracking", "Ts": Ts, **PAPER_READING}
+        self.tracking = FrameTask("tool", params.K_Tp, params.K_Tv, **kw)  # 000 eq. (29)-(30)
         self.posture = PostureTask(params.K3p, params.K3v, target=params.q0)  # 000 eq. (31)
         self.stack = Stack([[self.force], [self.tracking], [self.posture]])
         self.info: dict = {}

@@ -18,11 +18,9 @@ hierarchy, at acceleration level, with the resolver the controller is given:
 - Level 3, home posture (6 rows, 000 eq. 31): the KR6 has no freedom left after levels 1-2
   except near singular poses, where it keeps the arm from drifting.
 
-The rows come from :mod:`stc.tasks`: two :class:`~stc.tasks.FrameTask` on the tool (the
-``"position"`` and ``"orientation"`` masks of the log reading, world axes) with ``Jdot_w qd`` by
-a backward difference of ``J_w`` (``drift="backward"``, 000 pseudo-code line 6), and a
-:class:`~stc.tasks.PostureTask`, in a :class:`~stc.tasks.Stack`. This package keeps what is
-001's own: the pass schedule, the force mapping, the learning law and the metrics.
+The rows come from :mod:`stc.tasks` (a ``Stack`` of two ``FrameTask``, position and orientation
+masks, ``Jdot_w qd`` by a backward difference of ``J_w``, and a ``PostureTask``); 001's own parts
+stay in this package: the pass schedule, the force mapping, the learning law, the metrics.
 
 ``feedback = "command"`` (default) closes levels 1-2 on the integrator's commanded state, as an
 industrial arm's interpolator does: the servo then deflects under the grinding force, the
@@ -131,17 +129,13 @@ class BeltGrinding:
         self.schedule = PassSchedule(params.path, params.passes, params.probe)
         self.samples = int(math.ceil(params.path.grind_s / self.Ts)) + 1
         w = 2.0 * math.pi * params.track_hz
-        self.Kp, self.Kv = w * w, 2.0 * w  # Levels 1-2: critically damped at track_hz
+        Kp, Kv = w * w, 2.0 * w  # Levels 1-2: critically damped at track_hz
         self.integrator = AccelerationIntegrator(Ts, "position")
-        # Level 1, the tool tip; Level 2, the orientation (the start one held); Level 3, the
-        # home posture (000 eq. (31)); Jdot_w qd by a backward difference (pseudo-code line 6)
-        kw = {"drift": "backward", "Ts": Ts}
-        self.tip = FrameTask("tool", self.Kp, self.Kv, "position", name="tip", **kw)
-        self.orientation = FrameTask(
-            "tool", self.Kp, self.Kv, "orientation", name="orientation", **kw
-        )
-        self.posture = PostureTask(params.K3p, params.K3v)  # the robot's q_home
-        self.stack = Stack([[self.tip], [self.orientation], [self.posture]])
+        kw = {"drift": "backward", "Ts": Ts}  # Jdot_w qd: 000 pseudo-code line 6
+        self.tip = FrameTask("tool", Kp, Kv, "position", name="tip", **kw)  # Level 1
+        self.orientation = FrameTask("tool", Kp, Kv, "orientation", name="orientation", **kw)
+        posture = PostureTask(params.K3p, params.K3v)  # 000 eq. (31), the robot's q_home
+        self.stack = Stack([[self.tip], [self.orientation], [posture]])
         self.feed, self.n = np.asarray(params.path.feed), np.asarray(params.path.normal)
         self.info: dict = {}
 
@@ -221,7 +215,6 @@ class BeltGrinding:
         self.T_ref[:3, 3] = p_ref
         zero = np.zeros(3)  # the orientation rows of Level 1 are masked out
         self.tip.set_target(self.T_ref, np.r_[v_ref, zero], np.r_[a_ref, zero])
-
         fb = m if P.feedback == "measured" else Measurement(m.t, *self.integrator.state())
         sol = self.resolver.solve(self.stack.hierarchy(robot, fb))  # 000 eq. (29)-(31)
         self.info = {
