@@ -210,6 +210,7 @@ def test_force_task_state_and_reset(panda):
     t = task.compute(panda, Measurement(0.0, q, qd, wrench=w0))
     np.testing.assert_allclose(task.phi, [5.0, 0.2, -0.1])  # no derivative at the first sample
     np.testing.assert_allclose(t.b, -law.gain * np.sign(task.phi))  # 000 eq. (27)
+    assert np.array_equal(task.gain, law.gain)  # the last gain, for a log
     w1 = w0 + [0, 0, 0.002, 0, 0, 0]
     task.compute(panda, Measurement(0.002, q, qd, wrench=w1))
     np.testing.assert_allclose(task.phi[0], 5.002 + 0.15 * 1.0)  # 000 eq. (22)
