@@ -45,6 +45,7 @@ def _m(q, qd, **extras):
 
 def _tasks(robot, q):
     target = robot.frame_pose(robot.q_home, "tool")
+    pose = robot.pose(robot.q_home, "tool")
     gain = SwitchingGain(GainParams(law="m5", W=[0.01, 1.0, 1.0]), 0.002, rows=3)
     return [
         FrameTask("tool", kp=10.0, kd=6.0, target=target),
@@ -60,6 +61,13 @@ def _tasks(robot, q):
         ApproachTask(eps_d=0.002, K_d1=2.5, u_plus=0.65),
         BoundaryTask([0.0, 0.0, 0.0], [0.2, 0.25, 0.35], 4.0, 1.6, 0.65),
         PlaneTask.canvas(0.1, -0.3, 0.6, 0.1, K=0.5, u_plus=0.2),
+        # the papers' readings (000, 002): rpy pose, analytic Jacobian, other drifts
+        FrameTask("tool", 5.0, 3.0, orientation="rpy", target=pose, name="rpy"),
+        FrameTask("tool", 5.0, 3.0, [0, 0, 0, 1, 1, 0], orientation="rpy", name="rp", target=pose),
+        FrameTask("panda_link6", 5.0, 3.0, "position", orientation="rpy", name="l6", target=pose),
+        FrameTask("tool", 5.0, 3.0, orientation="rpy", drift="backward", Ts=1e-6, name="rpy_bd"),
+        FrameTask("tool", 5.0, 3.0, drift="backward", Ts=1e-6, name="log_bd", target=target),
+        FrameTask("tool", 5.0, 3.0, orientation="rpy", drift="switching", u_plus=0.1, name="sw"),
     ]
 
 
@@ -111,11 +119,20 @@ def check_rows_against_the_output(robot, task, m, h=1e-6, atol=1e-7):
             plus, minus = task.output(robot, _m(q, qd + dq)), task.output(robot, _m(q, qd - dq))
         fd[:, j] = (plus - minus) / (2 * h)
     np.testing.assert_allclose(A, fd, atol=atol, err_msg=repr(task))
+    mode = getattr(task, "drift_mode", "exact")
+    if mode == "switching":  # no Jdot qd: b carries the switching term (test_tasks_frame.py)
+        return t
+    if mode == "backward":  # two ticks h apart: the backward difference of J, times qd
+        task.reset()
+        task.compute(robot, _m(q - h * qd, qd))
+        task.compute(robot, m)
     drift = task.drift(robot, m)
     if task.order == 2:
         a_plus = task.compute(robot, _m(q + h * qd, qd)).A
         a_minus = task.compute(robot, _m(q - h * qd, qd)).A
-        np.testing.assert_allclose(drift, (a_plus - a_minus) / (2 * h) @ qd, atol=atol)
+        tol = 1e-5 if mode == "backward" else atol  # first order in h
+        fd_drift = (a_plus - a_minus) / (2 * h) @ qd
+        np.testing.assert_allclose(drift, fd_drift, atol=tol, rtol=tol / 10, err_msg=repr(task))
     else:  # sliding-mode rows do not subtract L_f phi (000 eq. (11)); J qd is dy/dt itself
         assert drift is None
     if task.form == "velocity" and t.switching is not None:  # 003 eq. (17), (25): phi <= 0
@@ -125,10 +142,16 @@ def check_rows_against_the_output(robot, task, m, h=1e-6, atol=1e-7):
     return t
 
 
-@pytest.mark.parametrize("k", range(11))
+N_TASKS = 17
+
+
+@pytest.mark.parametrize("k", range(N_TASKS))
 def test_rows_are_the_derivative_of_the_output(panda, k):
     q, qd = _state(panda, seed=k)
-    check_rows_against_the_output(panda, _tasks(panda, q)[k], _m(q, qd))
+    task = _tasks(panda, q)[k]
+    if isinstance(task, FrameTask) and task.target is None:
+        task.set_target(panda.pose(panda.q_home, "tool"))
+    check_rows_against_the_output(panda, task, _m(q, qd))
 
 
 @pytest.mark.parametrize("k", range(9))
@@ -234,6 +257,7 @@ def test_force_task_state_and_reset(panda):
     t = task.compute(panda, Measurement(0.0, q, qd, wrench=w0))
     np.testing.assert_allclose(task.phi, [5.0, 0.2, -0.1])  # no derivative at the first sample
     np.testing.assert_allclose(t.b, -law.gain * np.sign(task.phi))  # 000 eq. (27)
+    assert np.array_equal(task.gain, law.gain)  # the last gain, for a log
     w1 = w0 + [0, 0, 0.002, 0, 0, 0]
     task.compute(panda, Measurement(0.002, q, qd, wrench=w1))
     np.testing.assert_allclose(task.phi[0], 5.002 + 0.15 * 1.0)  # 000 eq. (22)

@@ -21,8 +21,9 @@ unknown is ``qd`` instead (003's kinematic level, eq. (5)): ``J qd = v_ref + K_p
 
 from stc.tasks.base import TaskBase
 from stc.tasks.constraints import ApproachTask, BoundaryTask, ForceTask, PlaneTask
-from stc.tasks.frame import FrameTask, PostureTask
+from stc.tasks.frame import FrameTask
 from stc.tasks.limits import JointLimitTask, JointSpeedLimitTask
+from stc.tasks.posture import PostureTask
 from stc.tasks.stack import Stack
 
 __all__ = [
