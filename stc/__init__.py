@@ -29,6 +29,7 @@ if TYPE_CHECKING:
     from stc.robot import Robot
     from stc.robots import get_robot
     from stc.tasks import (
+        AdmittanceTask,
         ApproachTask,
         BoundaryTask,
         ForceTask,
@@ -48,6 +49,7 @@ _WHERE = {
     "get_robot": "stc.robots",
     **dict.fromkeys(
         (
+            "AdmittanceTask",
             "ApproachTask",
             "BoundaryTask",
             "ForceTask",
@@ -77,6 +79,7 @@ _WHERE = {
 }
 
 __all__ = [
+    "AdmittanceTask",
     "ApproachTask",
     "BoundaryTask",
     "ForceTask",

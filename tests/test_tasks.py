@@ -1,17 +1,19 @@
 """stc.tasks: every task's rows against finite differences of its output on the Panda, errors,
-switching activation, state, and the done-when of issue #16: a stack built from stc.tasks alone
-solved by pinv and by the cascade on every backend, agreeing to 1e-9."""
+switching activation, state (002's admittance among them), and the done-when of issue #16: a
+stack built from stc.tasks alone solved by pinv and by the cascade on every backend, agreeing
+to 1e-9."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from stc.errors import InputTypeError, InputValueError, ShapeError, StateError
+from stc.errors import InputTypeError, InputValueError, RobotModelError, ShapeError, StateError
 from stc.gains import GainParams, SwitchingGain
 from stc.measurement import Measurement
 from stc.robots import get_robot
 from stc.tasks import (
+    AdmittanceTask,
     ApproachTask,
     BoundaryTask,
     ForceTask,
@@ -59,10 +61,12 @@ def _tasks(robot, q):
         ApproachTask(eps_d=0.002, K_d1=2.5, u_plus=0.65),
         BoundaryTask([0.0, 0.0, 0.0], [0.2, 0.25, 0.35], 4.0, 1.6, 0.65),
         PlaneTask.canvas(0.1, -0.3, 0.6, 0.1, K=0.5, u_plus=0.2),
+        AdmittanceTask(M=[10.0, 10.0, 10.0, 1.0, 1.0, 2.0], C=70.0, u_plus=0.01),
+        AdmittanceTask(M=4.0, C=[30.0] * 6, drift="exact", name="admittance_exact"),
     ]
 
 
-@pytest.mark.parametrize("k", range(11))
+@pytest.mark.parametrize("k", range(13))
 def test_rows_are_the_derivative_of_the_output(panda, k):
     """mink's test_jacobians, for every task: ``A`` is the derivative of the output in the
     variable the task is written in (``q`` for order 2, ``qd`` for order 1: ``L_g phi``), and
@@ -89,7 +93,14 @@ def test_rows_are_the_derivative_of_the_output(panda, k):
         a_minus = task.compute(panda, _m(q - h * qd, qd)).A
         np.testing.assert_allclose(drift, (a_plus - a_minus) / (2 * h) @ qd, atol=1e-7)
     else:
-        assert drift is None  # sliding-mode rows do not subtract L_f phi (000 eq. (11))
+        # sliding-mode rows do not subtract L_f phi (000 eq. (11)); only 002 eq. (21) does
+        assert (drift is not None) == (task.name == "admittance_exact")
+        if drift is not None:  # d/dt y(q, qd) at qdd = 0: along q
+            y_plus, y_minus = (
+                task.output(panda, _m(q + h * qd, qd)),
+                task.output(panda, _m(q - h * qd, qd)),
+            )
+            np.testing.assert_allclose(drift, (y_plus - y_minus) / (2 * h), atol=1e-7)
 
 
 def test_frame_task_rows_and_errors(panda):
@@ -221,6 +232,50 @@ def test_approach_and_boundary_match_002(panda):
     assert b.compute(panda, m).switching[0] == 1.0  # far outside the small box
     with pytest.raises(InputValueError, match="exponent"):
         BoundaryTask([0, 0, 0], [1, 1, 1], 1.0, 1.6, 0.65)
+
+
+def test_admittance_task_rows_state_and_errors(panda):
+    q, qd = _state(panda, 8)
+    m = _m(q, qd)
+    F, Jn = m.wrench, panda.frame_jacobian(q, "tool", "local")
+    M, C = np.array([10.0, 10.0, 10.0, 1.0, 1.0, 2.0]), np.full(6, 70.0)
+    task = AdmittanceTask(M, 70.0, u_plus=0.01, name="manual")
+    assert task.v is None
+    t = task.compute(panda, m)
+    np.testing.assert_array_equal(t.A, M[:, None] * Jn)  # 002 eq. (22): A_3 = M_3 J_n
+    v = Jn @ qd
+    np.testing.assert_array_equal(t.b, F - C * v - np.sign(C * v - F) * 0.01)  # 002 eq. (22)
+    assert t.switching is None and t.m == 6
+    np.testing.assert_array_equal(task.v, v)  # the state kept for a log: v_n and C v - F
+    np.testing.assert_array_equal(task.s, C * v - F)
+    task.reset()
+    assert task.v is None and task.s is None
+    # the exact drift (002 eq. (21)) gives the admittance of eq. (20): M v_dot + C v = F
+    exact = AdmittanceTask(M, C, drift="exact")
+    t = exact.compute(panda, m)
+    x = np.linalg.lstsq(t.A, t.b, rcond=None)[0]  # Jn has full row rank: solved exactly
+    h = 1e-6
+
+    def twist(sign):  # v along the motion with qdd = x
+        return panda.frame_jacobian(q + sign * h * qd, "tool", "local") @ (qd + sign * h * x)
+
+    v_dot = (twist(1) - twist(-1)) / (2 * h)
+    np.testing.assert_allclose(M * v_dot + C * v, F, atol=1e-6)
+    with pytest.raises(InputValueError, match="wrench"):
+        task.compute(panda, Measurement(0.0, q, qd))
+    with pytest.raises(InputValueError, match="'manual'.M"):
+        AdmittanceTask(0.0, 1.0, name="manual")
+    with pytest.raises(InputValueError, match="C"):
+        AdmittanceTask(1.0, [1.0] * 5)
+    with pytest.raises(InputValueError, match="u_plus"):
+        AdmittanceTask(1.0, 1.0, u_plus=-0.1)
+    with pytest.raises(InputTypeError, match="M"):
+        AdmittanceTask("heavy", 1.0)
+    with pytest.raises(InputValueError, match="drift"):
+        AdmittanceTask(1.0, 1.0, drift="backward")
+    with pytest.raises(RobotModelError, match="valid frames"):
+        AdmittanceTask(1.0, 1.0, frame="sensor").compute(panda, m)
+    assert "drift='exact'" in repr(exact)
 
 
 def test_plane_task_is_003s_planes(panda):

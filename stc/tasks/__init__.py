@@ -3,9 +3,10 @@
 Each task owns its target, gains and state; ``task.compute(robot, measurement)`` returns its
 rows for this tick as a :class:`stc.hierarchy.Task`, in acceleration form (the unknown is
 ``qdd``): equality rows ``J qdd = qdd_ref - Jdot qd`` (:class:`FrameTask`,
-:class:`PostureTask`), an equality SMC row (:class:`ForceTask`, 000 eq. (27)) or switching rows
-active while ``phi > 0`` (:class:`JointLimitTask`, :class:`JointSpeedLimitTask`,
-:class:`ApproachTask`, :class:`BoundaryTask`, :class:`PlaneTask`; 002 eq. (9), (17)).
+:class:`PostureTask`), an equality SMC row (:class:`ForceTask`, 000 eq. (27)), a hand-guided
+admittance (:class:`AdmittanceTask`, 002 eq. (20)-(22)) or switching rows active while
+``phi > 0`` (:class:`JointLimitTask`, :class:`JointSpeedLimitTask`, :class:`ApproachTask`,
+:class:`BoundaryTask`, :class:`PlaneTask`; 002 eq. (9), (17)).
 :class:`Stack` turns lists of them into a :class:`stc.hierarchy.Hierarchy`, one level per list::
 
     stack = Stack([[JointLimitTask(margin=0.1, gain=2.0)],
@@ -14,6 +15,7 @@ active while ``phi > 0`` (:class:`JointLimitTask`, :class:`JointSpeedLimitTask`,
     qdd = resolver.solve(stack.hierarchy(robot, measurement)).x
 """
 
+from stc.tasks.admittance import AdmittanceTask
 from stc.tasks.base import TaskBase
 from stc.tasks.constraints import ApproachTask, BoundaryTask, ForceTask, PlaneTask
 from stc.tasks.frame import FrameTask, PostureTask
@@ -21,6 +23,7 @@ from stc.tasks.limits import JointLimitTask, JointSpeedLimitTask
 from stc.tasks.stack import Stack
 
 __all__ = [
+    "AdmittanceTask",
     "ApproachTask",
     "BoundaryTask",
     "ForceTask",
