@@ -226,6 +226,16 @@ def test_approach_and_boundary_match_002(panda):
     )
     assert task.phi == row.phi and np.array_equal(t.A[0], row.Lg_phi)
     assert t.switching[0] == float(row.phi > 0)
+    assert task.row is not None and task.row.rate == row.rate and task.row.value == row.value
+    # 002's J_v, the top rows of the analytic Jacobian: its numbers to the last bit
+    Jv = panda.analytic_jacobian(q)[:3]
+    analytic = ApproachTask(0.002, 2.5, 0.65, jacobian="analytic").compute(panda, m)
+    assert np.array_equal(
+        analytic.A[0], approach_constraint(0.01, m.extras["n_true"], Jv, qd, 0.002, 2.5).Lg_phi
+    )
+    np.testing.assert_allclose(analytic.A, t.A, rtol=0, atol=1e-14)  # the same matrix
+    with pytest.raises(InputValueError, match="jacobian"):
+        ApproachTask(0.002, 2.5, 0.65, jacobian="geometric")
     with pytest.raises(InputValueError, match="extra"):
         task.compute(panda, Measurement(0.0, q, qd))
     b = BoundaryTask([0, 0, 0], [0.01, 0.01, 0.01], 4.0, 1.6, 0.65, R_w=np.eye(3), o_w=[5.0, 0, 0])

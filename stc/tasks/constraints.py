@@ -31,7 +31,12 @@ from stc.robot import Robot
 from stc.rotations import quat_matrix
 from stc.smc import equality_smc_task, inequality_smc_task
 from stc.tasks.base import TaskBase, gain_vector, positive_number
-from stc.tasks.geometry import PC_GRAD, approach_constraint, boundary_constraint
+from stc.tasks.geometry import (
+    PC_GRAD,
+    ConstraintRow,
+    approach_constraint,
+    boundary_constraint,
+)
 from stc.validate import as_finite
 
 H_ROWS_000 = (2, 3, 4)  # 000 eq. (26): F_z, tau_alpha, tau_beta of [F; tau], z, wx, wy of [v; w]
@@ -124,18 +129,43 @@ class ForceTask(TaskBase):
         )
 
 
+#: how the tasks of 002's Level 1 take ``J_v``, the linear rows of the tool's Jacobian (world axes)
+JACOBIANS = ("world", "analytic")
+
+
 class _OneSwitchingRow(TaskBase):
     """A task of one 002-style switching row: ``_row`` gives its constraint (``phi`` and
-    ``Lg_phi``), ``compute`` the row ``Lg_phi qdd = -u+`` while ``phi > 0``."""
+    ``Lg_phi``), ``compute`` the row ``Lg_phi qdd = -u+`` while ``phi > 0``. The last
+    :class:`stc.tasks.geometry.ConstraintRow` is kept in ``row`` (its ``value`` and ``rate``, for
+    a log).
+
+    ``J_v`` (``jacobian``): ``"world"``, Pinocchio's world-aligned frame Jacobian; ``"analytic"``,
+    the top three rows of the analytic Jacobian ``J = T J_n`` (``R`` times the local linear
+    rows), as 002 takes it (Table 1, line 4). The same matrix up to rounding.
+    """
 
     order = 1
     u_plus: float
+    frame: str
+
+    def __init__(self, name: str, jacobian: str):
+        super().__init__(name)
+        if jacobian not in JACOBIANS:
+            raise InputValueError(f"task {name!r}.jacobian: {jacobian!r} is not one of {JACOBIANS}")
+        self.jacobian = jacobian
+        self.phi = -np.inf
+        self.row: ConstraintRow | None = None
+
+    def _Jv(self, robot: Robot, q: np.ndarray) -> np.ndarray:
+        if self.jacobian == "analytic":
+            return robot.frame_state(q, self.frame)[1][:3]
+        return robot.frame_jacobian(q, self.frame, "world")[:3]
 
     @abstractmethod
-    def _row(self, robot: Robot, m: Measurement): ...
+    def _row(self, robot: Robot, m: Measurement) -> ConstraintRow: ...
 
     def compute(self, robot: Robot, m: Measurement) -> Task:
-        row = self._row(robot, m)
+        self.row = row = self._row(robot, m)
         self.phi = row.phi
         return inequality_smc_task(
             row.Lg_phi[None], [row.phi], self.u_plus, self.name
@@ -159,23 +189,31 @@ class ApproachTask(_OneSwitchingRow):
         frame: the tool tip.
         distance: the extra holding ``d``.
         normal: the extra holding ``n``.
+        jacobian: ``"world"`` or ``"analytic"``, how ``J_v`` is taken (:data:`JACOBIANS`).
         name: defaults to ``"approach"``.
     """
 
     def __init__(
-        self, eps_d, K_d1, u_plus, frame="tool", distance="d_true", normal="n_true", name="approach"
+        self,
+        eps_d,
+        K_d1,
+        u_plus,
+        frame="tool",
+        distance="d_true",
+        normal="n_true",
+        jacobian="world",
+        name="approach",
     ):
-        super().__init__(name)
+        super().__init__(name, jacobian)
         self.eps_d = positive_number(f"task {name!r}.eps_d", eps_d)
         self.K_d1 = positive_number(f"task {name!r}.K_d1", K_d1)
         self.u_plus = positive_number(f"task {name!r}.u_plus", u_plus, allow_zero=True)
         self.frame, self.distance, self.normal = frame, distance, normal
-        self.phi = -np.inf
 
-    def _row(self, robot: Robot, m: Measurement):
+    def _row(self, robot: Robot, m: Measurement) -> ConstraintRow:
         d = float(np.ravel(_extra(self.name, m, self.distance))[0])
         n = _extra(self.name, m, self.normal)
-        Jv = robot.frame_jacobian(m.q, self.frame, "world")[:3]
+        Jv = self._Jv(robot, m.q)
         return approach_constraint(d, n, Jv, m.qd, self.eps_d, self.K_d1)  # 002 eq. (10)-(11)
 
     def _fields(self) -> str:
@@ -199,6 +237,7 @@ class BoundaryTask(_OneSwitchingRow):
         workpiece: the extra holding the workpiece pose.
         R_w: a fixed workpiece orientation instead of the extra (with ``o_w``).
         o_w: a fixed workpiece origin instead of the extra (with ``R_w``).
+        jacobian: ``"world"`` or ``"analytic"``, how ``J_v`` is taken (:data:`JACOBIANS`).
         name: defaults to ``"boundary"``.
     """
 
@@ -213,9 +252,10 @@ class BoundaryTask(_OneSwitchingRow):
         workpiece="panel_pose",
         R_w=None,
         o_w=None,
+        jacobian="world",
         name="boundary",
     ):
-        super().__init__(name)
+        super().__init__(name, jacobian)
         self.center = as_finite(f"task {name!r}.center", center, shape=(3,))
         self.axes = gain_vector(f"task {name!r}.axes", axes, 3, positive=True)
         if self.axes.shape != (3,):
@@ -230,16 +270,15 @@ class BoundaryTask(_OneSwitchingRow):
             raise InputValueError(f"task {name!r}: give both R_w and o_w, or neither")
         self.R_w = None if R_w is None else as_finite("R_w", R_w, shape=(3, 3))
         self.o_w = None if o_w is None else as_finite("o_w", o_w, shape=(3,))
-        self.phi = -np.inf
 
-    def _row(self, robot: Robot, m: Measurement):
+    def _row(self, robot: Robot, m: Measurement) -> ConstraintRow:
         if self.R_w is not None and self.o_w is not None:
             R_w, o_w = self.R_w, self.o_w
         else:
             pose = _extra(self.name, m, self.workpiece)
             R_w, o_w = quat_matrix(pose[3:]), pose[:3]
         p = robot.position(m.q, self.frame)
-        Jv = robot.frame_jacobian(m.q, self.frame, "world")[:3]
+        Jv = self._Jv(robot, m.q)
         return boundary_constraint(
             p, R_w, o_w, self.center, self.axes, self.m, Jv, m.qd, self.K_b1
         )  # 002 eq. (12)-(15)
