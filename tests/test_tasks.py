@@ -226,7 +226,9 @@ def test_approach_and_boundary_match_002(panda):
     )
     assert task.phi == row.phi and np.array_equal(t.A[0], row.Lg_phi)
     assert t.switching[0] == float(row.phi > 0)
-    assert task.row is not None and task.row.rate == row.rate and task.row.value == row.value
+    assert task.row.rate == row.rate and task.row.value == row.value
+    with pytest.raises(StateError, match="before the first compute"):
+        _ = ApproachTask(0.002, 2.5, 0.65).row
     # 002's J_v, the top rows of the analytic Jacobian: its numbers to the last bit
     Jv = panda.analytic_jacobian(q)[:3]
     analytic = ApproachTask(0.002, 2.5, 0.65, jacobian="analytic").compute(panda, m)

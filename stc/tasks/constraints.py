@@ -22,7 +22,7 @@ from abc import abstractmethod
 
 import numpy as np
 
-from stc.errors import InputTypeError, InputValueError
+from stc.errors import InputTypeError, InputValueError, StateError
 from stc.filters import BackwardDifference
 from stc.gains import SwitchingGain
 from stc.hierarchy import Task
@@ -136,8 +136,8 @@ JACOBIANS = ("world", "analytic")
 class _OneSwitchingRow(TaskBase):
     """A task of one 002-style switching row: ``_row`` gives its constraint (``phi`` and
     ``Lg_phi``), ``compute`` the row ``Lg_phi qdd = -u+`` while ``phi > 0``. The last
-    :class:`stc.tasks.geometry.ConstraintRow` is kept in ``row`` (its ``value`` and ``rate``, for
-    a log).
+    :class:`stc.tasks.geometry.ConstraintRow` is :attr:`row` (its ``value`` and ``rate``, for a
+    log).
 
     ``J_v`` (``jacobian``): ``"world"``, Pinocchio's world-aligned frame Jacobian; ``"analytic"``,
     the top three rows of the analytic Jacobian ``J = T J_n`` (``R`` times the local linear
@@ -154,7 +154,14 @@ class _OneSwitchingRow(TaskBase):
             raise InputValueError(f"task {name!r}.jacobian: {jacobian!r} is not one of {JACOBIANS}")
         self.jacobian = jacobian
         self.phi = -np.inf
-        self.row: ConstraintRow | None = None
+        self._last: ConstraintRow | None = None
+
+    @property
+    def row(self) -> ConstraintRow:
+        """The constraint of the last :meth:`compute` (``phi``, ``Lg_phi``, ``value``, ``rate``)."""
+        if self._last is None:
+            raise StateError(f"task {self.name!r}: no row before the first compute")
+        return self._last
 
     def _Jv(self, robot: Robot, q: np.ndarray) -> np.ndarray:
         if self.jacobian == "analytic":
@@ -165,7 +172,7 @@ class _OneSwitchingRow(TaskBase):
     def _row(self, robot: Robot, m: Measurement) -> ConstraintRow: ...
 
     def compute(self, robot: Robot, m: Measurement) -> Task:
-        self.row = row = self._row(robot, m)
+        self._last = row = self._row(robot, m)
         self.phi = row.phi
         return inequality_smc_task(
             row.Lg_phi[None], [row.phi], self.u_plus, self.name

@@ -34,11 +34,10 @@ from stc.errors import ConfigError, InputValueError
 from stc.filters import BackwardDifference
 from stc.hierarchy import Hierarchy, Level, Resolver, Task
 from stc.measurement import Command, Measurement
-from stc.papers.p002_cooperative_sanding.constraints import approach_constraint, boundary_constraint
 from stc.papers.p002_cooperative_sanding.cycle import AutomaticCycle, CycleParams
 from stc.robot import Robot
 from stc.rotations import quat_matrix, roll_pitch_of, wrap_angle
-from stc.smc import inequality_smc_task
+from stc.tasks import AdmittanceTask, ApproachTask, BoundaryTask
 
 #: extras read for d, n and the workpiece pose (position, quaternion w x y z), per source
 SENSING = {
@@ -122,6 +121,17 @@ class CooperativeSanding:
         self.M3, self.C3 = np.asarray(params.M3), np.asarray(params.C3)
         self.do_ref, self.dd_oref = AngleDifference(Ts), BackwardDifference(Ts)  # lines 8-9
         self.dp_ref, self.dd_pref = BackwardDifference(Ts), BackwardDifference(Ts)  # lines 10-11
+        d_key, n_key, pose_key = SENSING[params.sensing]
+        P = params
+        # Level 1 (002 eq. (17)-(18)), J_v taken as 002 does: the top rows of the analytic J
+        self.approach = ApproachTask(
+            P.eps_d, P.K_d1, P.u1, distance=d_key, normal=n_key, jacobian="analytic"
+        )  # 002 eq. (10)-(11)
+        self.boundary = BoundaryTask(
+            P.center, self.axes, P.m, P.K_b1, P.u1, workpiece=pose_key, jacobian="analytic"
+        )  # 002 eq. (12)-(15)
+        # Level 3, manual operation (002 eq. (20)-(22))
+        self.admittance = AdmittanceTask(P.M3, P.C3, P.u3m, name="manual")
         self.info: dict = {}
 
     def reset(self, m: Measurement) -> None:
@@ -150,18 +160,12 @@ class CooperativeSanding:
             raise InputValueError("cooperative_sanding needs the F/T wrench (the guidance sensor)")
         d, n, R_w, o_w = self.sensing(m)
         J = robot.analytic_jacobian(m.q)
-        Jv, Jn = J[:3], robot.jacobian(m.q, "tool")
+        Jn = robot.jacobian(m.q, "tool")
         pose = robot.pose(m.q)  # Table 1, line 3
         pdot = J @ m.qd  # line 4
         # Level 1 (002 eq. (17)-(18)): both rows switched by pos(phi)
-        ap = approach_constraint(d, n, Jv, m.qd, P.eps_d, P.K_d1)
-        bd = boundary_constraint(pose[:3], R_w, o_w, P.center, self.axes, P.m, Jv, m.qd, P.K_b1)
-        level1 = Level(
-            [
-                inequality_smc_task(ap.Lg_phi[None], [ap.phi], P.u1, "approach"),  # eq. (17)
-                inequality_smc_task(bd.Lg_phi[None], [bd.phi], P.u1, "boundary"),
-            ]
-        )
+        level1 = Level([self.approach.compute(robot, m), self.boundary.compute(robot, m)])
+        ap, bd = self.approach.row, self.boundary.row
         # Level 2 (002 eq. (19))
         o_ref = roll_pitch_of(n)  # line 2
         od_ref = self.do_ref.update(o_ref)  # line 8
@@ -177,9 +181,7 @@ class CooperativeSanding:
         if manual:
             if self.manual is False:
                 self.cycle.interrupt(m.t)
-            v = self.C3 * (Jn @ m.qd)
-            b3 = F - v - np.sign(v - F) * P.u3m  # eq. (22)
-            level3 = Task(self.M3[:, None] * Jn, b3, "manual")
+            level3 = self.admittance.compute(robot, m)  # eq. (22)
         else:
             if self.manual is not False:  # automatic operation (re)begins
                 self.yaw_hold = float(pose[5])
