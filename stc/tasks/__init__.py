@@ -18,8 +18,9 @@ admittance (:class:`AdmittanceTask`, 002 eq. (20)-(22)) or switching rows active
 from stc.tasks.admittance import AdmittanceTask
 from stc.tasks.base import TaskBase
 from stc.tasks.constraints import ApproachTask, BoundaryTask, ForceTask, PlaneTask
-from stc.tasks.frame import FrameTask, PostureTask
+from stc.tasks.frame import FrameTask
 from stc.tasks.limits import JointLimitTask, JointSpeedLimitTask
+from stc.tasks.posture import PostureTask
 from stc.tasks.stack import Stack
 
 __all__ = [
