@@ -1,24 +1,32 @@
 """002: cooperative sanding with a smooth approach and boundary constraints (KR6), three levels.
 
-Level 1, inequality SMC (002 eq. (9), (17)-(18)): the approach constraint ``phi_d`` (eq. (10))
-and the superellipse boundary ``phi_b`` (eq. (12)), rows ``K_d1 n^T J_v`` and
-``K_b1 C^T R_w^T J_v`` present only while ``phi > 0`` (``constraints`` of this package and
-``stc.smc``).
-Level 2, roll and pitch to the surface normal (eq. (19)): ``A_2 = M_2 J``,
-``b_2 = o_dd_ref + K_d2 e_o_dot + K_p2 e_o + sign(e_o_dot + (K_p2/K_d2) e_o) u2+``, the
-switching term standing in for ``Jdot qd``.
-Level 3, the mode of operation: manual admittance while ``|F| >= F_th`` (eq. (20)-(22)),
-``A_3 = M_3 J_n``, ``b_3 = F - C_3 J_n qd - sign(C_3 J_n qd - F) u3m+``; otherwise automatic
-pose tracking (eq. (23)), ``A_3 = J``, ``b_3 = p_dd_ref + K_d3 e_dot + K_p3 e + sign(e_dot +
-(K_p3/K_d3) e) u3a+``, with the yaw held at its value when automatic operation began and the
-position from the resumable four-stage cycle of :mod:`stc.papers.p002_cooperative_sanding.cycle`.
-``qdd_c`` is integrated twice into a position command (Table 1, lines 32-33).
+Every row comes from a task of :mod:`stc.tasks`; this module holds what is 002's own: the
+sensing, the references and their rates (Table 1, lines 2, 8-11), the mode switch and the
+automatic cycle.
+
+Level 1, inequality SMC (002 eq. (9), (17)-(18)): :class:`~stc.tasks.ApproachTask` (``phi_d``,
+eq. (10)-(11)) and :class:`~stc.tasks.BoundaryTask` (the superellipse ``phi_b``, eq. (12)-(15)),
+rows ``K_d1 n^T J_v`` and ``K_b1 C^T R_w^T J_v`` present only while ``phi > 0``.
+Level 2, roll and pitch to the surface normal (eq. (19)): a :class:`~stc.tasks.FrameTask` on the
+roll and pitch rows of the pose vector (``M_2``), ``A_2 = M_2 J``, ``b_2 = o_dd_ref + K_d2
+e_o_dot + K_p2 e_o + sign(e_o_dot + (K_p2/K_d2) e_o) u2+``, the switching term standing in for
+``Jdot qd``; its reference rates are the task's backward differences (lines 8-9, the angles
+differenced modulo 2 pi).
+Level 3, the mode of operation: manual admittance while ``|F| >= F_th`` (line 20), an
+:class:`~stc.tasks.AdmittanceTask` (eq. (20)-(22)), ``A_3 = M_3 J_n``, ``b_3 = F - C_3 J_n qd -
+sign(C_3 J_n qd - F) u3m+``; otherwise automatic pose tracking (eq. (23)), a
+:class:`~stc.tasks.FrameTask` on the whole pose vector, ``A_3 = J``, ``b_3 = p_dd_ref + K_d3
+e_dot + K_p3 e + sign(e_dot + (K_p3/K_d3) e) u3a+``, with the yaw held at its value when
+automatic operation began and the position from the resumable four-stage cycle of
+:mod:`stc.papers.p002_cooperative_sanding.cycle` (its rates, lines 10-11, restart with each
+automatic phase; the roll and pitch rates are Level 2's). ``qdd_c`` is integrated twice into a
+position command (Table 1, lines 32-33).
 
 ``J`` is the analytic Jacobian of ``p = [x y z roll pitch yaw]`` (``R = Rx Ry Rz``), ``J_v`` its top
-three rows, ``J_n`` the geometric Jacobian in the tool frame. ``d``, ``n`` and the workpiece pose
-come from the measurement's extras: the vision estimate (``sim.scenes.sanding_vision``) or, with
-``sensing = "true"``, the scene's exact values. Derivatives are backward differences (Table 1, lines
-8-11); angles are differenced and compared modulo 2 pi (the tool points down: roll ~ pi).
+three rows (the tasks' ``jacobian="analytic"``), ``J_n`` the geometric Jacobian in the tool frame.
+``d``, ``n`` and the workpiece pose come from the measurement's extras: the vision estimate
+(``sim.scenes.sanding_vision``) or, with ``sensing = "true"``, the scene's exact values. Angles
+are compared modulo 2 pi (the tool points down: roll ~ pi).
 """
 
 from __future__ import annotations
@@ -32,12 +40,12 @@ from stc.controllers import register_controller
 from stc.controllers.base import AccelerationIntegrator, solution_info
 from stc.errors import ConfigError, InputValueError
 from stc.filters import BackwardDifference
-from stc.hierarchy import Hierarchy, Level, Resolver, Task
+from stc.hierarchy import Hierarchy, Level, Resolver
 from stc.measurement import Command, Measurement
 from stc.papers.p002_cooperative_sanding.cycle import AutomaticCycle, CycleParams
 from stc.robot import Robot
-from stc.rotations import quat_matrix, roll_pitch_of, wrap_angle
-from stc.tasks import AdmittanceTask, ApproachTask, BoundaryTask
+from stc.rotations import quat_matrix, roll_pitch_of
+from stc.tasks import AdmittanceTask, ApproachTask, BoundaryTask, FrameTask
 
 #: extras read for d, n and the workpiece pose (position, quaternion w x y z), per source
 SENSING = {
@@ -96,16 +104,6 @@ class CooperativeSandingParams:
             raise ConfigError("controller.sensing", f"must be one of {list(SENSING)}")
 
 
-class AngleDifference(BackwardDifference):
-    """Backward difference of angles, taken modulo 2 pi (roll crosses +-pi at home)."""
-
-    def update(self, x) -> np.ndarray:
-        x = np.array(x, dtype=float)
-        d = np.zeros_like(x) if self.prev is None else wrap_angle(x - self.prev) / self.Ts
-        self.prev = x
-        return d
-
-
 @register_controller("cooperative_sanding", params=CooperativeSandingParams)
 class CooperativeSanding:
     """The 002 controller; see the module docstring."""
@@ -118,8 +116,6 @@ class CooperativeSanding:
         self.robot, self.p, self.resolver, self.Ts = robot, params, resolver, float(Ts)
         self.integrator = AccelerationIntegrator(Ts, "position")  # Table 1, lines 32-33
         self.axes = np.array([params.W, params.H, params.M])
-        self.M3, self.C3 = np.asarray(params.M3), np.asarray(params.C3)
-        self.do_ref, self.dd_oref = AngleDifference(Ts), BackwardDifference(Ts)  # lines 8-9
         self.dp_ref, self.dd_pref = BackwardDifference(Ts), BackwardDifference(Ts)  # lines 10-11
         d_key, n_key, pose_key = SENSING[params.sensing]
         P = params
@@ -130,14 +126,26 @@ class CooperativeSanding:
         self.boundary = BoundaryTask(
             P.center, self.axes, P.m, P.K_b1, P.u1, workpiece=pose_key, jacobian="analytic"
         )  # 002 eq. (12)-(15)
-        # Level 3, manual operation (002 eq. (20)-(22))
+        # Level 2 (002 eq. (19)): roll and pitch (M_2), o_dot_ref and o_dd_ref differenced
+        self.orientation = FrameTask(
+            "tool", P.K_p2, P.K_d2, mask=[0, 0, 0, 1, 1, 0], name="orientation",
+            orientation="rpy", drift="switching", u_plus=P.u2, target_rates="backward", Ts=Ts,
+        )  # fmt: skip
+        # Level 3: manual (002 eq. (20)-(22)) or automatic (002 eq. (23)) operation
         self.admittance = AdmittanceTask(P.M3, P.C3, P.u3m, name="manual")
+        self.tracking = FrameTask(
+            "tool", P.K_p3, P.K_d3, name="automatic",
+            orientation="rpy", drift="switching", u_plus=P.u3a,
+        )  # fmt: skip
         self.info: dict = {}
 
     def reset(self, m: Measurement) -> None:
         self.integrator.reset(m.q, m.qd)
-        for f in (self.do_ref, self.dd_oref, self.dp_ref, self.dd_pref):
+        for f in (self.dp_ref, self.dd_pref):
             f.reset()
+        tasks = (self.approach, self.boundary, self.orientation, self.admittance, self.tracking)
+        for task in tasks:
+            task.reset()
         self.cycle = AutomaticCycle(self.p.cycle)
         self.manual: bool | None = None  # the mode of the previous tick (None before the first)
         self.yaw_hold = 0.0
@@ -159,29 +167,22 @@ class CooperativeSanding:
         if m.wrench is None:
             raise InputValueError("cooperative_sanding needs the F/T wrench (the guidance sensor)")
         d, n, R_w, o_w = self.sensing(m)
-        J = robot.analytic_jacobian(m.q)
-        Jn = robot.jacobian(m.q, "tool")
         pose = robot.pose(m.q)  # Table 1, line 3
-        pdot = J @ m.qd  # line 4
         # Level 1 (002 eq. (17)-(18)): both rows switched by pos(phi)
         level1 = Level([self.approach.compute(robot, m), self.boundary.compute(robot, m)])
         ap, bd = self.approach.row, self.boundary.row
-        # Level 2 (002 eq. (19))
+        # Level 2 (002 eq. (19)); position and yaw are masked out (M_2), their target unused
         o_ref = roll_pitch_of(n)  # line 2
-        od_ref = self.do_ref.update(o_ref)  # line 8
-        odd_ref = self.dd_oref.update(od_ref)  # line 9
-        e_o = wrap_angle(o_ref - pose[3:5])  # line 12
-        ed_o = od_ref - pdot[3:5]  # line 13
-        b2 = odd_ref + P.K_d2 * ed_o + P.K_p2 * e_o + np.sign(ed_o + P.K_p2 / P.K_d2 * e_o) * P.u2
-        level2 = Task(J[3:5], b2, "orientation")  # eq. (19): A_2 = M_2 J
+        self.orientation.set_target(np.concatenate([[0.0, 0.0, 0.0], o_ref, [0.0]]))
+        level2 = Level([self.orientation.compute(robot, m)])  # lines 8-9, 12-13, 18-19
+        od_ref, odd_ref = self.orientation.v_ref[3:5], self.orientation.a_ref[3:5]
         # Level 3: manual (eq. (22)) or automatic (eq. (23)) operation
-        F = m.wrench
-        manual = bool(np.linalg.norm(F) >= P.F_th)  # line 20
+        manual = bool(np.linalg.norm(m.wrench) >= P.F_th)  # line 20
         p_ref = np.full(6, np.nan)
         if manual:
             if self.manual is False:
                 self.cycle.interrupt(m.t)
-            level3 = self.admittance.compute(robot, m)  # eq. (22)
+            level3 = Level([self.admittance.compute(robot, m)])  # lines 21-22
         else:
             if self.manual is not False:  # automatic operation (re)begins
                 self.yaw_hold = float(pose[5])
@@ -194,13 +195,10 @@ class CooperativeSanding:
             pdd_ref = self.dd_pref.update(pd_ref)  # line 11
             pd6 = np.concatenate([pd_ref, od_ref, [0.0]])
             pdd6 = np.concatenate([pdd_ref, odd_ref, [0.0]])
-            e = p_ref - pose  # line 14
-            e[3:] = wrap_angle(e[3:])
-            ed = pd6 - pdot  # line 15
-            b3 = pdd6 + P.K_d3 * ed + P.K_p3 * e + np.sign(ed + P.K_p3 / P.K_d3 * e) * P.u3a
-            level3 = Task(J, b3, "automatic")  # eq. (23)
+            self.tracking.set_target(p_ref, pd6, pdd6)
+            level3 = Level([self.tracking.compute(robot, m)])  # lines 14-15, 24-25
         self.manual = manual
-        hierarchy = Hierarchy([level1, Level([level2]), Level([level3])])
+        hierarchy = Hierarchy([level1, level2, level3])
         sol = self.resolver.solve(hierarchy)  # Table 1, lines 27-31
         self.info = {
             **solution_info(sol),
@@ -213,7 +211,7 @@ class CooperativeSanding:
             "tool_pose": pose,
             "o_ref": o_ref,
             "p_ref": p_ref,
-            "v_n": Jn @ m.qd,
+            "v_n": robot.jacobian(m.q, "tool") @ m.qd,
             "mode": int(manual),
             "stage": self.cycle.stage,
             "target": self.cycle.target,
