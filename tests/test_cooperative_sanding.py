@@ -16,16 +16,19 @@ from sim.scenes.sanding import PanelMove
 from sim.scenes.sanding_vision import VisionSanding, VisionSandingConfig
 from stc.app.cli import main
 from stc.errors import ConfigError
-from stc.measurement import Command
+from stc.measurement import Command, Measurement
 from stc.papers.p002_cooperative_sanding.constraints import (
     approach_constraint,
     boundary_constraint,
     superellipse,
 )
-from stc.papers.p002_cooperative_sanding.controller import CooperativeSandingParams
+from stc.papers.p002_cooperative_sanding.controller import (
+    CooperativeSanding,
+    CooperativeSandingParams,
+)
 from stc.papers.p002_cooperative_sanding.cycle import AutomaticCycle, CycleParams
 from stc.robots import get_robot
-from stc.rotations import quat_matrix
+from stc.rotations import quat_matrix, roll_pitch_of, wrap_angle
 
 CONFIGS = Path(__file__).parent.parent / "examples" / "configs"
 FAST = ["--set", "scenario.name=sanding", "--set", 'controller.sensing="true"']
@@ -233,3 +236,74 @@ def test_bad_parameters_name_the_key(kwargs, key):
         CooperativeSandingParams(**kwargs)
     with pytest.raises(ConfigError, match="controller.cycle.dwell_s"):
         CycleParams(dwell_s=0.0)
+
+
+class _Recorder:
+    """A pinv resolver that keeps the hierarchies it is given."""
+
+    def __init__(self):
+        from solvers import make_resolver
+
+        self.inner, self.seen = make_resolver("pinv"), []
+
+    def solve(self, hierarchy):
+        self.seen.append(hierarchy)
+        return self.inner.solve(hierarchy)
+
+
+def test_the_rows_are_002s_equations_to_the_last_bit():
+    """The controller's rows (from stc.tasks) against 002's equations written out here, as the
+    controller wrote them before the task library: automatic operation (eq. (19), (23)) for two
+    ticks, so that the backward-differenced rates are not zero, then manual (eq. (22))."""
+    robot, P, Ts = get_robot("kr6"), CooperativeSandingParams(sensing="true"), 0.01
+    rec = _Recorder()
+    ctrl = CooperativeSanding(robot, P, rec, Ts)
+    rng = np.random.default_rng(4)
+    q, qd = robot.q_home + rng.normal(0, 0.05, 6), rng.normal(0, 0.1, 6)
+    panel = np.array([0.5, 0.0, 0.45, 0.99, 0.0, 0.05, 0.1])
+    panel[3:] /= np.linalg.norm(panel[3:])
+    normals = [np.array([0.05, -0.1, -1.0]), np.array([0.06, -0.08, -1.0])]
+    wrenches = [np.zeros(6), np.full(6, 0.01), np.array([0.0, 0.0, -2.0, 0.0, 0.1, 0.0])]
+    ms = [
+        Measurement(k * Ts, q, qd, wrench=w, extras={
+            "d_true": np.array([0.01]), "n_true": n / np.linalg.norm(n), "panel_pose": panel})
+        for k, (w, n) in enumerate(zip(wrenches, [*normals, normals[1]], strict=True))
+    ]  # fmt: skip
+    ctrl.reset(ms[0])
+    o_prev = od_prev = None
+    for k, m in enumerate(ms):
+        ctrl.step(m)
+        h = rec.seen[-1]
+        mode = "manual" if k == 2 else "automatic"
+        assert [lv.name for lv in h.levels] == ["approach+boundary", "orientation", mode]
+        J, Jn, pose = robot.analytic_jacobian(q), robot.jacobian(q, "tool"), robot.pose(q)
+        pdot, n = J @ qd, m.extras["n_true"]
+        ap = approach_constraint(0.01, n, J[:3], qd, P.eps_d, P.K_d1)  # eq. (10)-(11)
+        bd = boundary_constraint(pose[:3], quat_matrix(panel[3:]), panel[:3], P.center,
+                                 np.array([P.W, P.H, P.M]), P.m, J[:3], qd, P.K_b1)  # fmt: skip
+        level1 = h.levels[0].tasks
+        assert np.array_equal(level1[0].A[0], ap.Lg_phi)  # eq. (18)
+        assert np.array_equal(level1[1].A[0], bd.Lg_phi)
+        assert level1[0].switching[0] == float(ap.phi > 0) and level1[1].b[0] == -P.u1
+        o_ref = roll_pitch_of(n)  # Table 1, lines 2, 8-9: backward differences, angles wrapped
+        od_ref = np.zeros(2) if o_prev is None else wrap_angle(o_ref - o_prev) / Ts
+        odd_ref = np.zeros(2) if od_prev is None else (od_ref - od_prev) / Ts
+        o_prev, od_prev = o_ref, od_ref
+        e_o, ed_o = wrap_angle(o_ref - pose[3:5]), od_ref - pdot[3:5]
+        b2 = odd_ref + P.K_d2 * ed_o + P.K_p2 * e_o + np.sign(ed_o + P.K_p2 / P.K_d2 * e_o) * P.u2
+        assert np.array_equal(h.levels[1].tasks[0].A, J[3:5])  # eq. (19)
+        assert np.array_equal(h.levels[1].tasks[0].b, b2)
+        t3 = h.levels[2].tasks[0]
+        if k < 2:  # automatic, no targets: the pose held, yaw included (eq. (23))
+            p_ref = np.concatenate([pose[:3], o_ref, [pose[5]]])
+            e = p_ref - pose
+            e[3:] = wrap_angle(e[3:])
+            ed = np.concatenate([np.zeros(3), od_ref, [0.0]]) - pdot
+            pdd = np.concatenate([np.zeros(3), odd_ref, [0.0]])
+            b3 = pdd + P.K_d3 * ed + P.K_p3 * e + np.sign(ed + P.K_p3 / P.K_d3 * e) * P.u3a
+            assert np.array_equal(t3.A, J) and np.array_equal(t3.b, b3)
+        else:  # manual (eq. (22))
+            F, v = m.wrench, np.asarray(P.C3) * (Jn @ qd)
+            assert np.array_equal(t3.A, np.asarray(P.M3)[:, None] * Jn)
+            assert np.array_equal(t3.b, F - v - np.sign(v - F) * P.u3m)
+    assert ctrl.info["mode"] == 1 and ctrl.info["d_dot"] == -ap.rate
