@@ -1,17 +1,19 @@
 """stc.tasks: every task's rows against finite differences of its output on the Panda, errors,
-switching activation, state, and the done-when of issue #16: a stack built from stc.tasks alone
-solved by pinv and by the cascade on every backend, agreeing to 1e-9."""
+switching activation, state (002's admittance among them), and the done-when of issue #16: a
+stack built from stc.tasks alone solved by pinv and by the cascade on every backend, agreeing
+to 1e-9."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from stc.errors import InputTypeError, InputValueError, ShapeError, StateError
+from stc.errors import InputTypeError, InputValueError, RobotModelError, ShapeError, StateError
 from stc.gains import GainParams, SwitchingGain
 from stc.measurement import Measurement
 from stc.robots import get_robot
 from stc.tasks import (
+    AdmittanceTask,
     ApproachTask,
     BoundaryTask,
     ForceTask,
@@ -68,6 +70,9 @@ def _tasks(robot, q):
         FrameTask("tool", 5.0, 3.0, orientation="rpy", drift="backward", Ts=1e-6, name="rpy_bd"),
         FrameTask("tool", 5.0, 3.0, drift="backward", Ts=1e-6, name="log_bd", target=target),
         FrameTask("tool", 5.0, 3.0, orientation="rpy", drift="switching", u_plus=0.1, name="sw"),
+        # 002's admittance (eq. (22)) and its exact reading (eq. (21))
+        AdmittanceTask(M=[10.0, 10.0, 10.0, 1.0, 1.0, 2.0], C=70.0, u_plus=0.01),
+        AdmittanceTask(M=4.0, C=[30.0] * 6, drift="exact", name="admittance_exact"),
     ]
 
 
@@ -120,8 +125,8 @@ def check_rows_against_the_output(robot, task, m, h=1e-6, atol=1e-7):
         fd[:, j] = (plus - minus) / (2 * h)
     np.testing.assert_allclose(A, fd, atol=atol, err_msg=repr(task))
     mode = getattr(task, "drift_mode", "exact")
-    if mode == "switching":  # no Jdot qd: b carries the switching term (test_tasks_frame.py)
-        return t
+    if mode == "switching" and task.order == 2:  # no Jdot qd: b carries the switching term
+        return t  # (test_tasks_frame.py)
     if mode == "backward":  # two ticks h apart: the backward difference of J, times qd
         task.reset()
         task.compute(robot, _m(q - h * qd, qd))
@@ -133,8 +138,16 @@ def check_rows_against_the_output(robot, task, m, h=1e-6, atol=1e-7):
         tol = 1e-5 if mode == "backward" else atol  # first order in h
         fd_drift = (a_plus - a_minus) / (2 * h) @ qd
         np.testing.assert_allclose(drift, fd_drift, atol=tol, rtol=tol / 10, err_msg=repr(task))
-    else:  # sliding-mode rows do not subtract L_f phi (000 eq. (11)); J qd is dy/dt itself
-        assert drift is None
+    else:
+        # sliding-mode rows do not subtract L_f phi (000 eq. (11)), only 002 eq. (21) does; in
+        # velocity form J qd is dy/dt itself
+        assert (drift is not None) == (task.name == "admittance_exact")
+        if drift is not None:  # d/dt y(q, qd) at qdd = 0: along q
+            y_plus, y_minus = (
+                task.output(robot, _m(q + h * qd, qd)),
+                task.output(robot, _m(q - h * qd, qd)),
+            )
+            np.testing.assert_allclose(drift, (y_plus - y_minus) / (2 * h), atol=atol)
     if task.form == "velocity" and t.switching is not None:  # 003 eq. (17), (25): phi <= 0
         phi = task.output(robot, m)
         finite = np.isfinite(phi)
@@ -142,7 +155,7 @@ def check_rows_against_the_output(robot, task, m, h=1e-6, atol=1e-7):
     return t
 
 
-N_TASKS = 17
+N_TASKS = 19
 
 
 @pytest.mark.parametrize("k", range(N_TASKS))
@@ -286,12 +299,68 @@ def test_approach_and_boundary_match_002(panda):
     )
     assert task.phi == row.phi and np.array_equal(t.A[0], row.Lg_phi)
     assert t.switching[0] == float(row.phi > 0)
+    assert task.row.rate == row.rate and task.row.value == row.value
+    with pytest.raises(StateError, match="before the first compute"):
+        _ = ApproachTask(0.002, 2.5, 0.65).row
+    # 002's J_v, the top rows of the analytic Jacobian: its numbers to the last bit
+    Jv = panda.analytic_jacobian(q)[:3]
+    analytic = ApproachTask(0.002, 2.5, 0.65, jacobian="analytic").compute(panda, m)
+    assert np.array_equal(
+        analytic.A[0], approach_constraint(0.01, m.extras["n_true"], Jv, qd, 0.002, 2.5).Lg_phi
+    )
+    np.testing.assert_allclose(analytic.A, t.A, rtol=0, atol=1e-14)  # the same matrix
+    with pytest.raises(InputValueError, match="jacobian"):
+        ApproachTask(0.002, 2.5, 0.65, jacobian="geometric")
     with pytest.raises(InputValueError, match="extra"):
         task.compute(panda, Measurement(0.0, q, qd))
     b = BoundaryTask([0, 0, 0], [0.01, 0.01, 0.01], 4.0, 1.6, 0.65, R_w=np.eye(3), o_w=[5.0, 0, 0])
     assert b.compute(panda, m).switching[0] == 1.0  # far outside the small box
     with pytest.raises(InputValueError, match="exponent"):
         BoundaryTask([0, 0, 0], [1, 1, 1], 1.0, 1.6, 0.65)
+
+
+def test_admittance_task_rows_state_and_errors(panda):
+    q, qd = _state(panda, 8)
+    m = _m(q, qd)
+    F, Jn = m.wrench, panda.frame_jacobian(q, "tool", "local")
+    M, C = np.array([10.0, 10.0, 10.0, 1.0, 1.0, 2.0]), np.full(6, 70.0)
+    task = AdmittanceTask(M, 70.0, u_plus=0.01, name="manual")
+    assert task.v is None
+    t = task.compute(panda, m)
+    np.testing.assert_array_equal(t.A, M[:, None] * Jn)  # 002 eq. (22): A_3 = M_3 J_n
+    v = Jn @ qd
+    np.testing.assert_array_equal(t.b, F - C * v - np.sign(C * v - F) * 0.01)  # 002 eq. (22)
+    assert t.switching is None and t.m == 6
+    np.testing.assert_array_equal(task.v, v)  # the state kept for a log: v_n and C v - F
+    np.testing.assert_array_equal(task.s, C * v - F)
+    task.reset()
+    assert task.v is None and task.s is None
+    # the exact drift (002 eq. (21)) gives the admittance of eq. (20): M v_dot + C v = F
+    exact = AdmittanceTask(M, C, drift="exact")
+    t = exact.compute(panda, m)
+    x = np.linalg.lstsq(t.A, t.b, rcond=None)[0]  # Jn has full row rank: solved exactly
+    h = 1e-6
+
+    def twist(sign):  # v along the motion with qdd = x
+        return panda.frame_jacobian(q + sign * h * qd, "tool", "local") @ (qd + sign * h * x)
+
+    v_dot = (twist(1) - twist(-1)) / (2 * h)
+    np.testing.assert_allclose(M * v_dot + C * v, F, atol=1e-6)
+    with pytest.raises(InputValueError, match="wrench"):
+        task.compute(panda, Measurement(0.0, q, qd))
+    with pytest.raises(InputValueError, match="'manual'.M"):
+        AdmittanceTask(0.0, 1.0, name="manual")
+    with pytest.raises(InputValueError, match="C"):
+        AdmittanceTask(1.0, [1.0] * 5)
+    with pytest.raises(InputValueError, match="u_plus"):
+        AdmittanceTask(1.0, 1.0, u_plus=-0.1)
+    with pytest.raises(InputTypeError, match="M"):
+        AdmittanceTask("heavy", 1.0)
+    with pytest.raises(InputValueError, match="drift"):
+        AdmittanceTask(1.0, 1.0, drift="backward")
+    with pytest.raises(RobotModelError, match="valid frames"):
+        AdmittanceTask(1.0, 1.0, frame="sensor").compute(panda, m)
+    assert "drift='exact'" in repr(exact)
 
 
 def test_plane_task_is_003s_planes(panda):
