@@ -41,6 +41,7 @@ from stc.errors import ConfigError, StcError
 from stc.gains import GainParams, SwitchingGain
 from stc.robot import Robot
 from stc.tasks import (
+    AdmittanceTask,
     ApproachTask,
     BoundaryTask,
     ForceTask,
@@ -65,6 +66,7 @@ TASK_TYPES: dict[str, type[TaskBase]] = {
         ApproachTask,
         BoundaryTask,
         PlaneTask,
+        AdmittanceTask,
     )
 }
 #: names of the rows of a wrench ``[F; tau]`` (ForceTask ``rows``)
@@ -109,13 +111,17 @@ class ConfiguredStack:
                 task = e.task
                 assert isinstance(task, FrameTask)
                 e.reference = PoseReference(e.trajectory, robot.frame_pose(q, task.frame))
-                task.set_target(*e.reference.pose(0.0))
+        self.set_targets(0.0)
 
     def set_targets(self, tau: float) -> None:
-        """Every FrameTask's target, twist and its rate at ``tau`` s since the reset."""
+        """Every FrameTask's target, twist and its rate at ``tau`` s since the reset (the pose
+        alone where the task differences its targets, ``target_rates = "backward"``)."""
         for e in self.entries:
             if e.reference is not None:
-                e.task.set_target(*e.reference.pose(tau))  # type: ignore[attr-defined]
+                task = e.task
+                assert isinstance(task, FrameTask)
+                pose = e.reference.pose(tau)
+                task.set_target(*(pose[:1] if task.target_rates == "backward" else pose))
 
 
 def build_stack(table: dict, robot: Robot, Ts: float) -> ConfiguredStack:
@@ -160,6 +166,8 @@ def _parameters(cls: type) -> dict[str, inspect.Parameter]:
     params = dict(inspect.signature(cls).parameters)
     if cls is ForceTask:  # the gain law is a table of GainParams here
         params["gains"] = params.pop("gain_law").replace(name="gains")
+    if cls is FrameTask:  # the backward differences' period is the plant's Ts
+        params.pop("Ts")
     return params
 
 
@@ -191,7 +199,15 @@ def build_task(spec, tkey: str, level: int, robot: Robot, Ts: float) -> StackTas
             raise ConfigError(f"{tkey}.frame", str(exc)) from exc
     trajectory = None
     if cls is FrameTask:
+        if kwargs.get("orientation", "log") == "rpy":  # a 6-vector target, the papers' reading
+            raise ConfigError(
+                f"{tkey}.orientation",
+                "'rpy' takes [x y z roll pitch yaw] targets, the trajectories of a config give "
+                "poses: use 'log' (the default) here; 'rpy' is for the paper controllers",
+            )
         trajectory = trajectory_from_table(kwargs.pop("target", {}), f"{tkey}.target")
+        if "backward" in (kwargs.get("drift"), kwargs.get("target_rates")):
+            kwargs["Ts"] = Ts
     if cls is PostureTask and "target" in kwargs:
         kwargs["target"] = _posture(kwargs["target"], f"{tkey}.target", robot)
     for k in PER_JOINT.get(kind, ()):

@@ -252,3 +252,44 @@ def test_a_package_file_with_its_tip():
     with pytest.raises(ConfigError) as info:
         build_robot(build_dataclass(RobotConfig, {**spec, "tip": "tool9"}, "robot"))
     assert info.value.key == "robot.tip" and "tool0" in str(info.value)
+
+
+def test_a_velocity_form_stack_commands_the_joint_velocity():
+    """Every task in velocity form (003's kinematic control): the answer x is qd, sent as the
+    velocity command, or integrated once with command = "position"; a FrameTask 'rpy' is refused."""
+    from solvers import make_resolver
+    from stc.controllers.stack import StackController, StackParams
+    from stc.measurement import Measurement
+    from stc.robots import get_robot
+
+    robot = get_robot("sawyer")
+    stack = {
+        "level": [
+            {"task": [{"type": "JointLimitTask", "margin": 0.1, "form": "velocity"}]},
+            {"task": [{"type": "FrameTask", "frame": "tool", "kp": 2.0, "form": "velocity",
+                       "target": {"kind": "line", "offset": [0.05, 0.0, 0.0], "duration_s": 1.0}}]},
+            {"task": [{"type": "PostureTask", "kp": 1.0, "kd": 0.0}]},
+        ]
+    }  # fmt: skip
+    with pytest.raises(Exception, match="form"):  # the posture is in acceleration form
+        StackController(robot, StackParams(), make_resolver("pinv"), 0.01, stack=stack)
+    stack["level"].pop()
+    m = Measurement(0.0, robot.q_home.copy(), np.zeros(robot.n))
+    for command in ("velocity", "position"):
+        c = StackController(robot, StackParams(command=command), make_resolver("pinv"), 0.01, stack)
+        c.reset(m)
+        m1 = Measurement(0.3, robot.q_home.copy(), np.zeros(robot.n))
+        cmd = c.step(m1)
+        frame = c.stack["tool"]
+        qd = make_resolver("pinv").solve(c.stack.hierarchy(robot, m1)).x
+        assert cmd.mode == command and np.abs(qd).max() > 0
+        if command == "velocity":
+            np.testing.assert_array_equal(cmd.value, qd)
+        else:
+            np.testing.assert_allclose(cmd.value, robot.q_home + 0.01 * qd, rtol=0, atol=1e-15)
+        J = robot.frame_jacobian(m1.q, "tool", "world")
+        np.testing.assert_allclose(J @ qd, frame.compute(robot, m1).b, atol=1e-9)
+    bad = {"level": [{"task": [{"type": "FrameTask", "frame": "tool", "kp": 1.0, "kd": 1.0,
+                                "orientation": "rpy"}]}]}  # fmt: skip
+    with pytest.raises(ConfigError, match="orientation"):
+        StackController(robot, StackParams(), make_resolver("pinv"), 0.01, stack=bad)

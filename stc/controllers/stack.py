@@ -1,8 +1,11 @@
 """The generic controller of a config's task stack: ``[scenario] controller = "stack"``.
 
 Each tick: move every FrameTask's target along its trajectory, compute every task's rows
-(:mod:`stc.tasks`, acceleration form), solve the hierarchy with the resolver it was given,
-integrate ``qdd`` into the joint command (:class:`~stc.controllers.base.AccelerationIntegrator`).
+(:mod:`stc.tasks`), solve the hierarchy with the resolver it was given, and turn the answer into
+the joint command: in acceleration form ``qdd`` is integrated
+(:class:`~stc.controllers.base.AccelerationIntegrator`); in velocity form (every task
+``form = "velocity"``, 003's kinematic control) ``qd`` is the velocity command, or integrated once
+into a position command.
 The stack is the ``[stack]`` table (:mod:`stc.stack_config`); ``[controller]`` holds only how
 the command is sent. The tick log gets what the paper controllers log, so that the generic plots,
 replay and metrics read it the same way: the solve (``status``, ``ranks``...), the first
@@ -25,13 +28,14 @@ from stc.measurement import Command, Measurement
 from stc.robot import Robot
 from stc.stack_config import ConfiguredStack, build_stack
 from stc.tasks import ForceTask, FrameTask
+from stc.tasks.base import UNKNOWN_ORDER
 
 
 @dataclass
 class StackParams:
     """``[controller]`` of ``stack``."""
 
-    command: str = "position"  # how qdd reaches the robot: integrated to "position" or "velocity"
+    command: str = "position"  # how the answer reaches the robot: "position" or "velocity"
     final_window_s: float = 1.0  # metrics: the force at the end is the mean over this window
     # metrics, where the scene logs no x_contact: in contact while |F| on the force rows is above
     contact_threshold_N: float = 0.5
@@ -69,7 +73,9 @@ class StackController:
         self.tracked = np.ones(3, dtype=bool)
         if self.frame_task is not None and self.frame_task.reference == "world":
             self.tracked = self.frame_task.mask[:3].copy()
-        self.switching = [e.task for e in self.config.entries if e.task.order == 1]
+        self.form = self.config.stack.form  # the unknown: qdd (acceleration) or qd (velocity)
+        constraint_order = UNKNOWN_ORDER[self.form] - 1  # phi(q, qd) of order 1 or 0
+        self.switching = [e.task for e in self.config.entries if e.task.order == constraint_order]
         self.info: dict = {}
         self.t0 = 0.0
 
@@ -100,9 +106,22 @@ class StackController:
                 phi = getattr(task, "phi")  # noqa: B009 - every switching task of stc.tasks has one
                 info[f"phi_{task.name}"] = np.array(phi, dtype=float, ndmin=1)
         self.info = info
+        if self.form == "velocity":
+            return self._velocity_command(sol.x if sol.found else None)
         if not sol.found:  # the loop's policy decides; the controller never applies NaN
             return self.integrator.hold()
         return self.integrator.command(sol.x)
+
+    def _velocity_command(self, qd: np.ndarray | None) -> Command:
+        """Velocity form: the answer is ``qd``, sent as it is or integrated once (explicit Euler
+        on the commanded position); without an answer, the joints stop (``qd = 0``)."""
+        q, _ = self.integrator.state()
+        qd = np.zeros_like(q) if qd is None else qd
+        if self.params.command == "velocity":
+            return Command("velocity", qd)
+        q = q + self.Ts * qd
+        self.integrator.reset(q, qd)  # the commanded state, kept for the next tick
+        return Command("position", q, qd)
 
     def metrics(self, records: list[dict]) -> dict:
         """Force (rmse, final mean, contact lost) and tracking (rmse) figures of a tick log.
