@@ -33,19 +33,21 @@ on the directions it leaves free; with no inequality active it returns the pinv 
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
 
+from solvers.cascade_inequality import InequalityCascade
 from solvers.cascade_projector import ProjectorCascade
 from solvers.pinv_kernel import level_scale, unit_scale
 from solvers.qp import make_backend
 from solvers.qp.base import QPProblem, QPStatus, check
-from stc.errors import ConfigError
+from stc.errors import ConfigError, InputValueError
 from stc.hierarchy import Capabilities, Hierarchy, Solution, Status
 from stc.hierarchy_check import check_hierarchy, verify
 from stc.rank import check_rtol, truncated_svd
-from stc.validate import bool_option, real_option
+from stc.validate import bool_option, int_option, real_option
 
 FORMS = ("reduced", "frozen")
 
@@ -59,10 +61,16 @@ class CascadeResolver:
         form: ``"reduced"`` (null-space coordinates) or ``"frozen"`` (stacked frozen rows).
         qp_native: pose active switching rows as inequalities (a different controller).
         accuracy: acceptance tolerance of each QP answer; defaults to the backend's declared one.
+        max_iter: bound of the active-set loop of a hierarchy with inequality rows
+            (:mod:`solvers.cascade_inequality`); ``None``: by the rows, as the pinv's.
     """
 
-    #: every form, the QP-native variant (every backend takes inequality rows), not compiled
-    capabilities = Capabilities(forms=FORMS, qp_native=True, inequalities=True)
+    #: every form, the QP-native variant (every backend takes inequality rows), a hierarchy's
+    #: inequality rows (solvers/cascade_inequality.py; not in the QP-native variant, which
+    #: poses switching rows only: an instance with ``qp_native`` declares that), not compiled
+    capabilities = Capabilities(
+        forms=FORMS, qp_native=True, inequalities=True, inequality_rows=True
+    )
 
     def __init__(
         self,
@@ -71,8 +79,12 @@ class CascadeResolver:
         form: str = "reduced",
         qp_native: bool = False,
         accuracy: float | None = None,
+        max_iter: int | None = None,
     ):
         rtol = check_rtol(rtol)
+        if max_iter is not None:
+            max_iter = int_option("resolver.max_iter", max_iter, 1)
+        self.max_iter = max_iter
         if form not in self.capabilities.forms:
             raise ConfigError(
                 "resolver.form", f"must be one of {self.capabilities.forms}, got {form!r}"
@@ -88,11 +100,16 @@ class CascadeResolver:
         self.name = f"cascade:{self.backend.name}" + (":native" if qp_native else "")
         self._states: dict[int, object] = {}  # one backend state per level: warm starts
         self._projector = ProjectorCascade(self) if form == "reduced" and not qp_native else None
+        self._inequality = None if qp_native else InequalityCascade(self)
+        if qp_native:  # this instance's capabilities
+            self.capabilities = dataclasses.replace(self.capabilities, inequality_rows=False)
 
     def solve(self, hierarchy: Hierarchy) -> Solution:
         check_hierarchy(
             hierarchy, self.name
         )  # not a Hierarchy, or arrays changed since the Task was built
+        if hierarchy.has_inequalities:
+            return self._solve_inequalities(hierarchy)
         try:
             if self._projector is not None:
                 solution = self._projector.solve(hierarchy)
@@ -101,6 +118,20 @@ class CascadeResolver:
             return self._solve_general(hierarchy)
         except np.linalg.LinAlgError:  # a NaN written into a task after construction
             verify(hierarchy)  # raises NonFiniteError naming it
+            raise
+
+    def _solve_inequalities(self, hierarchy: Hierarchy) -> Solution:
+        """Inequality rows: native level QPs, then the polish (solvers/cascade_inequality.py)."""
+        if self._inequality is None:
+            raise InputValueError(
+                f"{self.name}: the hierarchy has inequality rows and the QP-native variant "
+                "poses switching rows only (capabilities: inequality_rows is False); use "
+                "qp_native = false"
+            )
+        try:
+            return self._inequality.solve(hierarchy)
+        except np.linalg.LinAlgError:
+            verify(hierarchy)
             raise
 
     def _solve_general(self, hierarchy: Hierarchy) -> Solution:

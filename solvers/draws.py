@@ -28,9 +28,13 @@ from stc.hierarchy import Hierarchy, Level, Task
 
 PROFILES = ("full_rank", "deficient_free", "deficient_linked", "switching", "near_singular")
 #: ``stc equiv --profile NAME``: the draws of each check, in turn
+#: hierarchies with inequality rows (``stc equiv --profile inequality``): the levels of the
+#: first three profiles, each with inequality rows beside (or instead of) its equality rows
+INEQUALITY_PROFILES = tuple(f"inequality:{p}" for p in PROFILES[:3])
 PROFILE_SETS = {
     "default": PROFILES,
     "scaled": tuple(f"scaled:{p}" for p in PROFILES),
+    "inequality": INEQUALITY_PROFILES,
 }
 #: the decades a ``scaled`` draw multiplies each level by
 SCALE_DECADES = (-12, 12)
@@ -69,8 +73,11 @@ def draw_hierarchy(rng: np.random.Generator, profile: str, rtol: float = 1e-2) -
     """One random hierarchy of the given profile (``scaled:NAME``: NAME's, levels scaled)."""
     if profile.startswith("scaled:") and profile[7:] in PROFILES:
         return scale_levels(rng, draw_hierarchy(rng, profile[7:], rtol))
+    if profile in INEQUALITY_PROFILES:
+        return draw_inequality_hierarchy(rng, profile.split(":", 1)[1], rtol)
     if profile not in PROFILES:
-        raise InputValueError(f"unknown profile {profile!r}; choose one of {PROFILES}")
+        known = (*PROFILES, *INEQUALITY_PROFILES)
+        raise InputValueError(f"unknown profile {profile!r}; choose one of {known}")
     n = int(rng.integers(7, 61))
     n_levels = int(rng.integers(2, 9))
     # rows per level: mostly fewer than n in total, sometimes more (the last levels then have no
@@ -101,13 +108,53 @@ def draw_hierarchy(rng: np.random.Generator, profile: str, rtol: float = 1e-2) -
     return Hierarchy(levels)
 
 
+def draw_inequality_hierarchy(rng: np.random.Generator, profile: str, rtol: float) -> Hierarchy:
+    """A hierarchy with inequality rows at several levels: 5 to 40 variables, 2 to 6 levels.
+
+    Each level draws its rows as ``profile`` draws them (full rank, rank deficient, or linked to
+    the rows above, which makes degenerate and duplicate rows); a part of them, or all, become
+    inequality rows ``G x <= g`` around a random point (so that some bind and some do not, and
+    some cannot all be met), sometimes with an exact duplicate row; a last level is sometimes a
+    box ``|x_i| <= c`` on every variable.
+    """
+    n = int(rng.integers(5, 41))
+    n_levels = int(rng.integers(2, 7))
+    levels: list[Level] = []
+    above: list[np.ndarray] = []
+    x0 = rng.standard_normal(n)
+    for i in range(n_levels):
+        m = int(rng.integers(1, max(2, (3 * n) // n_levels)))
+        A = _level_rows(rng, profile, m, n, above, rtol)
+        above.append(A)
+        n_eq = int(rng.integers(0, m + 1)) if rng.random() < 0.7 else 0
+        tasks = []
+        if n_eq:
+            b = rng.standard_normal(n_eq) * float(rng.uniform(0.1, 3.0))
+            tasks.append(Task(A[:n_eq], b, f"eq{i}"))
+        if n_eq < m:
+            G = A[n_eq:]
+            g = G @ x0 + rng.standard_normal(m - n_eq) * float(rng.uniform(0.1, 2.0))
+            if rng.random() < 0.3:  # an exact duplicate of one row
+                j = int(rng.integers(0, G.shape[0]))
+                G, g = np.vstack([G, G[j]]), np.concatenate([g, g[j : j + 1]])
+            tasks.append(Task(G, g, f"ineq{i}", inequality=True))
+        levels.append(Level(tasks))
+    if rng.random() < 0.4:
+        c = float(rng.uniform(0.2, 1.5))
+        levels.append(Level([Task.bounds(np.eye(n), -c, c, "box")]))
+    return Hierarchy(levels)
+
+
 def scale_levels(rng: np.random.Generator, h: Hierarchy, decades=SCALE_DECADES) -> Hierarchy:
     """``h`` with each level's rows and right-hand side multiplied by ``10^k``, ``k`` an integer
     drawn in ``decades`` per level (one factor per level: the lexicographic answer is kept)."""
     levels = []
     for lv in h.levels:
         c = 10.0 ** int(rng.integers(decades[0], decades[1] + 1))
-        tasks = [Task(t.A * c, t.b * c, t.name, switching=t.switching) for t in lv.tasks]
+        tasks = [
+            Task(t.A * c, t.b * c, t.name, switching=t.switching, inequality=t.inequality)
+            for t in lv.tasks
+        ]
         levels.append(Level(tasks, name=lv.name))
     return Hierarchy(levels)
 

@@ -37,7 +37,10 @@ def run_equivalence(
     :data:`solvers.draws.PROFILE_SETS`) through pinv and every backend.
 
     Returns a dict ``{key: {"draws", "failures", "max_rel", "median_rel", "max_rel_truncated",
-    "truncated_draws", "median_solve_us", "worst_profile", "first_failure"}}``.
+    "truncated_draws", "median_solve_us", "worst_profile", "first_failure"}}``. Profiles with
+    inequality rows run only the resolvers whose capabilities declare ``inequality_rows``; the
+    others get an entry ``{"skipped": reason}``, and a draw the pinv reference itself does not
+    solve (its active-set loop) is a failure of the entry ``"pinv"``.
 
     Raises:
         ConfigError: no draw, a negative seed, an unknown profile, or no resolver to check (a
@@ -55,11 +58,18 @@ def run_equivalence(
     forms = list(forms)
     pinv = PinvResolver(rtol=rtol)
     exact = PinvResolver(rtol=0.0)
+    rows = profile == "inequality"  # draws with inequality rows
     resolvers = {  # each backend in the forms it declares (daqp-c: the reduced form only)
         resolver_key(b, f): cascade_resolver(b, rtol=rtol, form=f)
         for b in backends
         for f in forms
-        if f in capabilities(b).forms
+        if f in capabilities(b).forms and (capabilities(b).inequality_rows or not rows)
+    }
+    skipped = {
+        resolver_key(b, f): {"skipped": "capabilities: no inequality_rows"}
+        for b in backends
+        for f in forms
+        if f in capabilities(b).forms and rows and not capabilities(b).inequality_rows
     }
     if not resolvers:
         raise ConfigError(
@@ -73,11 +83,18 @@ def run_equivalence(
     failures = dict.fromkeys(resolvers, 0)
     first_failure: dict[str, str] = {}
     worst_profile: dict[str, tuple[float, str]] = {k: (0.0, "") for k in resolvers}
-    n_trunc = 0
+    n_trunc, ref_failures, ref_first = 0, 0, ""
     for d in range(draws):
         kind = profiles[d % len(profiles)]
         h = draw_hierarchy(rng, kind, rtol)
-        ref = pinv.solve(h).x
+        reference = pinv.solve(h)
+        if not reference.found:  # nothing to compare with: the check fails on this draw
+            ref_failures += 1
+            ref_first = ref_first or f"draw {d} ({kind}): {reference.message}"
+            if progress:
+                progress(d + 1, draws)
+            continue
+        ref = reference.x
         truncated = relative_disagreement(exact.solve(h).x, ref) > 1e-6
         n_trunc += truncated
         for key, r in resolvers.items():
@@ -111,7 +128,20 @@ def run_equivalence(
         }
         if key in first_failure:
             out[key]["first_failure"] = first_failure[key]
-    return out
+    if ref_failures:
+        out["pinv"] = {
+            "draws": draws,
+            "failures": ref_failures,
+            "max_rel": 0.0,
+            "median_rel": 0.0,
+            "max_rel_truncated": 0.0,
+            "truncated_draws": n_trunc,
+            "median_solve_us": None,
+            "worst_profile": "",
+            "accuracy": CERTIFIED_ACCURACY,
+            "first_failure": ref_first,
+        }
+    return {**out, **skipped}
 
 
 #: the QP accuracy every certified backend declares
@@ -129,7 +159,10 @@ def backend_tolerance(entry: dict, tolerance: float) -> float:
 
 
 def passes(entry: dict, tolerance: float) -> bool:
-    """A backend passes when it answered every draw and never disagreed beyond its bound."""
+    """A backend passes when it answered every draw and never disagreed beyond its bound (a
+    backend skipped for its capabilities is not checked)."""
+    if "skipped" in entry:
+        return True
     return entry["failures"] == 0 and entry["max_rel"] <= backend_tolerance(entry, tolerance)
 
 
@@ -138,7 +171,8 @@ def format_table(results: dict, tolerance: float) -> str:
     head = f"{'resolver':34s} {'draws':>5s} {'fail':>4s} {'max_rel':>9s} {'median':>9s} "
     head += f"{'trunc_max':>9s} {'med_us':>8s} {'bound':>7s}  verdict"
     lines = [head, "-" * len(head)]
-    order = sorted(results, key=lambda k: (-results[k]["failures"], -results[k]["max_rel"]))
+    checked = [k for k in results if "skipped" not in results[k]]
+    order = sorted(checked, key=lambda k: (-results[k]["failures"], -results[k]["max_rel"]))
     for k in order:
         e = results[k]
         us = f"{e['median_solve_us']:8.1f}" if e["median_solve_us"] is not None else "       -"
@@ -148,4 +182,7 @@ def format_table(results: dict, tolerance: float) -> str:
             f"{e['median_rel']:9.2e} {e['max_rel_truncated']:9.2e} {us} "
             f"{backend_tolerance(e, tolerance):7.0e}  {verdict}"
         )
+    for k in results:
+        if "skipped" in results[k]:
+            lines.append(f"{k:34s} skipped ({results[k]['skipped']})")
     return "\n".join(lines)

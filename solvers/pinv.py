@@ -15,6 +15,7 @@ import time
 
 import numpy as np
 
+from solvers.pinv_active_set import solve_active_set
 from solvers.pinv_kernel import (
     NOT_CONVERGED,
     OK,
@@ -23,11 +24,11 @@ from solvers.pinv_kernel import (
     pinv_recursion_into,
     workspace_size,
 )
-from stc.errors import ConfigError, StcError
+from stc.errors import ConfigError, InputValueError, StcError
 from stc.hierarchy import Capabilities, Hierarchy, Solution, Status
 from stc.hierarchy_check import check_hierarchy, require_hierarchy, verify
 from stc.rank import NOISE_FLOOR, check_rtol, truncated_svd
-from stc.validate import real_option
+from stc.validate import int_option, real_option
 
 
 class PinvResolver:
@@ -38,23 +39,36 @@ class PinvResolver:
         damping: damping factor ``lambda`` of the step, ``s / (s^2 + lambda^2)``; 0 is exact.
         kernel: ``"jacobi"`` (compiled recursion on a one-sided Jacobi SVD,
             :mod:`solvers.pinv_kernel`) or ``"lapack"`` (numpy's SVD, the reference).
+        max_iter: bound of the active-set loop that solves a hierarchy with inequality rows
+            (:mod:`solvers.pinv_active_set`); a loop that hits it is ``Status.MAX_ITER``.
+            ``None``: ``50 + 5 m``, ``m`` the hierarchy's inequality rows (each row joins and
+            leaves a working set a few times at most on the test draws).
     """
 
     name = "pinv"
     KERNELS = ("jacobi", "lapack")
-    #: not a cascade: no form, no QP-native variant
-    capabilities = Capabilities()
+    #: not a cascade: no form, no QP-native variant; inequality rows by its active-set loop
+    capabilities = Capabilities(inequality_rows=True)
     qp_native = False
 
-    def __init__(self, rtol: float = 1e-2, damping: float = 0.0, kernel: str = "jacobi"):
+    def __init__(
+        self,
+        rtol: float = 1e-2,
+        damping: float = 0.0,
+        kernel: str = "jacobi",
+        max_iter: int | None = None,
+    ):
         if kernel not in self.KERNELS:
             raise ConfigError("resolver.kernel", f"must be one of {self.KERNELS}, got {kernel!r}")
         self.kernel = kernel
         self.rtol = check_rtol(rtol)
         self.damping = real_option("resolver.damping", damping, 0.0)
+        self.max_iter = None if max_iter is None else int_option("resolver.max_iter", max_iter, 1)
         self._key: tuple | None = None
 
     def solve(self, hierarchy: Hierarchy) -> Solution:
+        if getattr(hierarchy, "has_inequalities", False):
+            return self._solve_inequalities(hierarchy)
         if self.kernel == "jacobi":
             try:
                 return self._solve_compiled(hierarchy)
@@ -66,6 +80,22 @@ class PinvResolver:
                 raise
         check_hierarchy(hierarchy, self.name)
         return self._solve_lapack(hierarchy)
+
+    def _solve_inequalities(self, hierarchy: Hierarchy) -> Solution:
+        """Inequality rows: the active-set loop around the recursion (numpy's SVD, either
+        kernel); its multipliers need an undamped recursion."""
+        check_hierarchy(hierarchy, self.name)
+        if self.damping:
+            raise InputValueError(
+                f"pinv: the hierarchy has inequality rows, which take an undamped recursion "
+                f"(the active-set multipliers are those of the exact least squares); got "
+                f"resolver.damping = {self.damping}"
+            )
+        try:
+            return solve_active_set(hierarchy, self.rtol, self.max_iter)  # None: by the rows
+        except np.linalg.LinAlgError:  # NaN or Inf rows, written into a Task after it was built
+            verify(hierarchy)
+            raise
 
     def _solve_lapack(self, hierarchy: Hierarchy) -> Solution:
         try:

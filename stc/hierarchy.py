@@ -4,6 +4,14 @@ A *task* is a block of rows ``A x = b``; a *level* is a list of tasks of one pri
 *hierarchy* is the ordered list of levels, level 1 (index 0) highest. A task may be a block of
 *switching rows*: each row carries its activation ``pos(phi)`` (002 eq. 9, 17), and an inactive
 row is a zero row for every resolver, so that the row count never changes between ticks.
+
+A task may also be a block of *inequality rows* ``A x <= b`` (``Task(A, b, inequality=True)``;
+two-sided bounds ``lower <= A x <= upper`` through :meth:`Task.bounds`): at its level the rows
+are met where they can be and violated by the least squares of their slack ``w`` where they
+cannot (``A x - w <= b``, ``min ||w||^2`` with the level's equality residual), and every level
+below keeps what the level reached (docs/formulations.md, "Inequality rows"). Only resolvers
+whose :class:`Capabilities` declare ``inequality_rows`` solve such a hierarchy;
+:meth:`Level.stacked` and :meth:`Hierarchy.stacked`, the equality resolvers' view, refuse it.
 """
 
 from __future__ import annotations
@@ -24,7 +32,8 @@ _NO_ROWS.flags.writeable = False
 
 
 class Task:
-    """A block of rows ``A x = b`` with an optional switching activation per row.
+    """A block of rows ``A x = b`` with an optional switching activation per row, or a block of
+    inequality rows ``A x <= b``.
 
     Args:
         A: ``(m, n)`` task matrix.
@@ -34,12 +43,27 @@ class Task:
             ``pos(phi)`` of 002 eq. 9): the rows are switching inequality rows ``A x <= b`` of a
             sliding-mode constraint, present as equalities while active (1), zero rows while
             inactive (0).
+        inequality: the rows are inequality rows ``A x <= b`` of the hierarchy (held between
+            samples, not switched; see the module docstring). Not with ``switching``.
+
+    Raises:
+        InputValueError: ``switching`` given for inequality rows.
     """
 
-    __slots__ = ("A", "b", "name", "switching")
+    __slots__ = ("A", "b", "name", "switching", "inequality")
 
-    def __init__(self, A, b, name: str = "task", switching=None):
+    def __init__(self, A, b, name: str = "task", switching=None, inequality: bool = False):
         self.name = str(name)
+        if inequality is not False and not isinstance(inequality, bool | np.bool_):
+            raise InputTypeError(  # "no" or 1 would pass as truthy
+                f"task {self.name!r}.inequality: expected a bool, got {type(inequality).__name__}"
+            )
+        self.inequality = inequality is not False and bool(inequality)
+        if self.inequality and switching is not None:
+            raise InputValueError(
+                f"task {self.name!r}: inequality rows are held at every sample, they take no "
+                "switching activation (a switching row is the other kind: pass one or the other)"
+            )
         # the cheap check first: the field names of as_finite's messages cost more to format
         # than a control tick's arrays cost to check
         if not is_finite_float_array(A, 2):
@@ -60,6 +84,35 @@ class Task:
                 )
             self.switching = act
 
+    @classmethod
+    def bounds(cls, A, lower=None, upper=None, name: str = "bounds") -> Task:
+        """Two-sided bounds ``lower <= A x <= upper`` as inequality rows: ``A x <= upper`` for
+        every finite ``upper``, then ``-A x <= -lower`` for every finite ``lower`` (an infinite
+        entry is no bound; a row with neither bound is left out).
+
+        Raises:
+            InputValueError: no bound given, a NaN bound, ``lower > upper`` (naming the row), or
+                no finite bound at all.
+            ShapeError, NonFiniteError: ``A`` or a bound of the wrong shape, ``A`` not finite.
+        """
+        if lower is None and upper is None:
+            raise InputValueError(f"task {name!r}: bounds need a lower or an upper bound")
+        A = as_finite(f"task {name!r}.A", A, ndim=2)
+        m = A.shape[0]
+        lo = _bound(name, "lower", lower, m, -np.inf)
+        hi = _bound(name, "upper", upper, m, np.inf)
+        bad = np.flatnonzero(lo > hi)
+        if bad.size:
+            i = int(bad[0])
+            raise InputValueError(
+                f"task {name!r} row {i}: lower bound {plain(lo[i])} > upper bound {plain(hi[i])}"
+            )
+        up, dn = np.isfinite(hi), np.isfinite(lo)
+        if not (up.any() or dn.any()):
+            raise InputValueError(f"task {name!r}: every bound is infinite, no row to hold")
+        rows = np.vstack([A[up], -A[dn]])
+        return cls(rows, np.concatenate([hi[up], -lo[dn]]), name, inequality=True)
+
     @property
     def n(self) -> int:
         return self.A.shape[1]
@@ -69,25 +122,40 @@ class Task:
         return self.A.shape[0]
 
     @property
+    def kind(self) -> str:
+        """``"equality"``, ``"switching"`` or ``"inequality"``."""
+        if self.inequality:
+            return "inequality"
+        return "equality" if self.switching is None else "switching"
+
+    @property
     def inactive(self) -> bool:
         """True when every row is a switching row that is currently off."""
         return self.switching is not None and not self.switching.any()
 
     def effective(self) -> tuple[np.ndarray, np.ndarray]:
-        """Rows as every equality resolver sees them: inactive switching rows zeroed."""
+        """Rows as every equality resolver sees them: inactive switching rows zeroed.
+
+        Raises:
+            InputValueError: the task is a block of inequality rows (no equality view).
+        """
+        if self.inequality:
+            raise _refused(f"task {self.name!r}")
         if self.switching is None:
             return self.A, self.b
         return self.A * self.switching[:, None], self.b * self.switching
 
     def __repr__(self) -> str:
-        kind = "equality" if self.switching is None else f"switching {int(self.switching.sum())}"
+        kind = self.kind
+        if self.switching is not None:
+            kind += f" {int(self.switching.sum())}"
         return f"Task({self.name!r}, m={self.m}, n={self.n}, {kind})"
 
 
 class Level:
     """Tasks of one priority, stacked in the given order."""
 
-    __slots__ = ("tasks", "name")
+    __slots__ = ("tasks", "name", "has_inequalities")
 
     def __init__(self, tasks: Sequence[Task], name: str | None = None):
         try:
@@ -108,6 +176,7 @@ class Level:
             if t.n != n:
                 raise ShapeError(f"task {t.name!r}.A (level {name!r})", f"(*, {n})", t.A.shape)
         self.name = name if name is not None else "+".join(t.name for t in self.tasks)
+        self.has_inequalities = any(t.inequality for t in self.tasks)
 
     @property
     def n(self) -> int:
@@ -118,17 +187,44 @@ class Level:
         return sum(t.m for t in self.tasks)
 
     def stacked(self) -> tuple[np.ndarray, np.ndarray]:
-        """``(A, b)`` of the level with inactive switching rows zeroed (002 eq. 9, 17)."""
+        """``(A, b)`` of the level with inactive switching rows zeroed (002 eq. 9, 17).
+
+        Raises:
+            InputValueError: the level has inequality rows (see :meth:`equality_rows`,
+                :meth:`inequality_rows`); an equality resolver must not drop them unseen.
+        """
+        if self.has_inequalities:
+            raise _refused(f"level {self.name!r}")
         if len(self.tasks) == 1:
             return self.tasks[0].effective()
         rows = [t.effective() for t in self.tasks]
+        return np.vstack([r[0] for r in rows]), np.concatenate([r[1] for r in rows])
+
+    def equality_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(A, b)``: the equality and switching rows (inactive ones zeroed), in task order."""
+        rows = [t.effective() for t in self.tasks if not t.inequality]
+        if not rows:
+            return np.zeros((0, self.n)), np.zeros(0)
+        return np.vstack([r[0] for r in rows]), np.concatenate([r[1] for r in rows])
+
+    def inequality_rows(self) -> tuple[np.ndarray, np.ndarray]:
+        """``(G, h)``: the inequality rows ``G x <= h`` of the level, in task order."""
+        rows = [(t.A, t.b) for t in self.tasks if t.inequality]
+        if not rows:
+            return np.zeros((0, self.n)), np.zeros(0)
         return np.vstack([r[0] for r in rows]), np.concatenate([r[1] for r in rows])
 
     def split(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """``(A_eq, b_eq, G, h)``: equality rows and the *active* switching rows as ``G x <= h``.
 
         Used by the QP-native variant, where a sliding-mode constraint stays an inequality.
+
+        Raises:
+            InputValueError: the level has inequality rows (the QP-native variant poses
+                switching rows only).
         """
+        if self.has_inequalities:
+            raise _refused(f"level {self.name!r}", "the QP-native split")
         eq = [(t.A, t.b) for t in self.tasks if t.switching is None]
         ineq = [
             (t.A[t.switching > 0], t.b[t.switching > 0])
@@ -161,7 +257,7 @@ class Level:
 class Hierarchy:
     """Levels in strict priority order, index 0 the highest."""
 
-    __slots__ = ("levels", "_no_switching")
+    __slots__ = ("levels", "_no_switching", "has_inequalities")
 
     def __init__(self, levels: Sequence[Level]):
         try:
@@ -185,6 +281,7 @@ class Hierarchy:
         switching = any(t.switching is not None for lv in self.levels for t in lv.tasks)
         # without switching rows every solve reports the same empty active sets: built once
         self._no_switching = None if switching else (_NO_ROWS,) * len(self.levels)
+        self.has_inequalities = any(lv.has_inequalities for lv in self.levels)
 
     @property
     def n(self) -> int:
@@ -195,7 +292,14 @@ class Hierarchy:
 
     def stacked(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """``(A, b, offsets)``: every level's rows stacked, level ``i`` in rows
-        ``offsets[i]:offsets[i+1]``, inactive switching rows zeroed (002 eq. 9, 17)."""
+        ``offsets[i]:offsets[i+1]``, inactive switching rows zeroed (002 eq. 9, 17).
+
+        Raises:
+            InputValueError: the hierarchy has inequality rows (an equality resolver's view
+                would drop them).
+        """
+        if self.has_inequalities:
+            raise _refused("hierarchy")
         As, bs, offsets = [], [], [0]
         rows = 0
         for lv in self.levels:
@@ -222,15 +326,44 @@ class Hierarchy:
         return tuple(lv.active_switching_rows() for lv in self.levels)
 
     def residuals(self, x: np.ndarray) -> np.ndarray:
-        """Euclidean residual ``||A_i x - b_i||`` of every level (inactive rows zeroed)."""
+        """Euclidean residual ``||A_i x - b_i||`` of every level (inactive rows zeroed); an
+        inequality row counts by its violation ``pos(A x - b)``, its optimal slack."""
         out = np.empty(len(self.levels))
         for i, lv in enumerate(self.levels):
-            A, b = lv.stacked()
-            out[i] = robust_norm(A @ x - b)
+            if not lv.has_inequalities:
+                A, b = lv.stacked()
+                out[i] = robust_norm(A @ x - b)
+                continue
+            A, b = lv.equality_rows()
+            G, h = lv.inequality_rows()
+            out[i] = robust_norm(np.concatenate([A @ x - b, np.maximum(G @ x - h, 0.0)]))
         return out
 
     def __repr__(self) -> str:
         return f"Hierarchy(n={self.n}, levels={[lv.m for lv in self.levels]})"
+
+
+def _bound(name: str, which: str, value, m: int, missing: float) -> np.ndarray:
+    """A bound of :meth:`Task.bounds` as an ``(m,)`` array: ``None`` is ``missing``, a scalar
+    applies to every row, ``+-inf`` means no bound and NaN is refused."""
+    if value is None:
+        return np.full(m, missing)
+    v = np.asarray(value, dtype=float)
+    if v.ndim == 0:
+        v = np.full(m, float(v))
+    if v.shape != (m,):
+        raise ShapeError(f"task {name!r}.{which}", f"({m},)", v.shape)
+    if np.isnan(v).any():
+        i = int(np.flatnonzero(np.isnan(v))[0])
+        raise InputValueError(f"task {name!r}.{which}[{i}]: a bound is a number or +-inf, got nan")
+    return v
+
+
+def _refused(what: str, view: str = "an equality resolver's stacked rows") -> InputValueError:
+    return InputValueError(
+        f"{what} has inequality rows, which {view} would drop; solve it with a resolver whose "
+        "capabilities declare inequality_rows (pinv, a cascade on an inequality-capable backend)"
+    )
 
 
 def robust_norm(v: np.ndarray) -> float:
@@ -250,6 +383,7 @@ class Status(enum.StrEnum):
     INACCURATE = "inaccurate"  # the backend answered but its answer failed the accuracy check
     FAILED = "failed"  # the backend raised, returned nothing, or returned non-finite numbers
     DEGRADED = "degraded"  # higher levels solved, a lower level failed (x keeps the higher ones)
+    MAX_ITER = "max_iter"  # an active-set loop hit its iteration bound before its conditions held
 
 
 @dataclass
@@ -302,6 +436,8 @@ class Capabilities:
         qp_native: it offers the QP-native variant (``qp_native=True``: active switching rows as
             hard inequalities, a different controller).
         inequalities: its QPs take inequality rows ``G x <= h``.
+        inequality_rows: it solves hierarchies with inequality rows (``Task(..., inequality=True)``)
+            exactly, at every level; a resolver without it refuses them (``InputValueError``).
         compiled: the whole cascade is one compiled call (a *compiled cascade*, selected as a
             cascade backend by name, e.g. ``"daqp-c"``).
     """
@@ -309,6 +445,7 @@ class Capabilities:
     forms: tuple[str, ...] = ()
     qp_native: bool = False
     inequalities: bool = False
+    inequality_rows: bool = False
     compiled: bool = False
 
 

@@ -74,7 +74,7 @@ def verify(hierarchy: Hierarchy) -> None:
     """
     Hierarchy(
         [
-            Level([Task(t.A, t.b, t.name, t.switching) for t in lv.tasks], lv.name)
+            Level([Task(t.A, t.b, t.name, t.switching, t.inequality) for t in lv.tasks], lv.name)
             for lv in hierarchy.levels
         ]
     )

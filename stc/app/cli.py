@@ -89,7 +89,8 @@ def _equiv(args, cfg, out: Path) -> int:
     }
     write_json_atomic(out / "equiv.json", data)
     verdict = "all agree" if ok else "DISAGREEMENT"
-    print(f"{len(results)} resolvers, profile {args.profile}, tolerance {tol:.0e}: {verdict}")
+    checked = sum("skipped" not in e for e in results.values())
+    print(f"{checked} resolvers, profile {args.profile}, tolerance {tol:.0e}: {verdict}")
     return 0 if ok else 1
 
 
@@ -299,10 +300,11 @@ def build_parser() -> argparse.ArgumentParser:
     )
     e.add_argument(
         "--profile",
-        choices=("default", "scaled"),
+        choices=("default", "scaled", "inequality"),
         default="default",
         help="the draws: default (five kinds of trouble), scaled (the same, each level x 10^k, "
-        "k in [-12, 12])",
+        "k in [-12, 12]), inequality (inequality rows at several levels, rank-deficient and "
+        "linked levels, duplicate rows, boxes)",
     )
     e.add_argument("--config", default=None, help="a TOML config ([resolver] rtol, [equiv])")
     e.add_argument("--set", action="append", default=[], help="override a config key=value")

@@ -1,0 +1,162 @@
+"""Inequality rows for the pseudoinverse: a primal active-set loop around 000 eq. (6)-(7).
+
+The problem (Kanoun et al. 2011; Escande, Mansard, Wieber 2014) is, level by level,
+
+.. math::
+    \\min_{x, w} \\tfrac12 \\|E_k x - e_k\\|^2 + \\tfrac12 \\|w_k\\|^2 \\quad \\text{s.t.}\\quad
+    G_k x - w_k \\le g_k, \\quad x \\text{ optimal for the levels above,}
+
+then ``min ||x||`` over what the last level leaves. In ``(x, w)`` it is a lexicographic QP
+whose inequality rows are all hard; a row in the *working set* ``W_k`` is an equality
+``G x - w = g`` (so the row enters level ``k``'s least squares, ``w = G x - g``), a row outside
+it has ``w = 0`` and must hold, ``G x <= g``. The recursion of 000 eq. (6)-(7) solves the
+equality problem of a working set: each level's rows are its equality rows as the rank rule
+keeps them and its working inequality rows (:mod:`solvers.lexicographic`).
+
+The loop (a primal active-set method, Nocedal & Wright 16.3, in the lexicographic form of
+Escande et al. 2014): from a point ``x`` that meets every row outside the working sets, step
+towards the recursion's answer ``x*`` and stop at the first row outside that would be violated
+(it joins its level's working set); at ``x*`` itself, add the most violated row outside (if
+rounding left one) or else drop the working row whose multiplier has the wrong sign, the most
+negative first (:func:`solvers.lexicographic.to_drop`).
+
+The loop stops when no row is dropped; it is bounded (``max_iter`` steps), and a loop that hits
+the bound is :attr:`Status.MAX_ITER`, never an answer marked solved.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+from solvers.lexicographic import SIGN_TOL, compressed_levels, recursion, row_scale, to_drop
+from stc.hierarchy import Hierarchy, Solution, Status
+
+
+def _blocking(levels, working, x, dx) -> tuple[float, tuple[int, int] | None]:
+    """The largest step ``alpha <= 1`` along ``dx`` that keeps every row outside the working
+    sets met, and the row that stops it."""
+    alpha, block = 1.0, None
+    for j, (lv, W) in enumerate(zip(levels, working, strict=True)):
+        if not lv.G.shape[0]:
+            continue
+        out = np.ones(lv.G.shape[0], dtype=bool)
+        out[W] = False
+        rows = np.flatnonzero(out)
+        G, g = lv.G[rows], lv.g[rows]
+        rate = G @ dx
+        slack = np.maximum(g - G @ x, 0.0)  # met (within rounding) by construction
+        moving = rate > SIGN_TOL * row_scale(G, g, x)
+        if not moving.any():
+            continue
+        ratio = slack[moving] / rate[moving]
+        i = int(np.argmin(ratio))
+        if ratio[i] < alpha:
+            alpha, block = float(ratio[i]), (j, int(rows[moving][i]))
+    return alpha, block
+
+
+def _most_violated(levels, working, x) -> tuple[int, int] | None:
+    """The row outside the working sets that ``x`` violates most (relative to its scale)."""
+    worst, pick = SIGN_TOL, None
+    for j, (lv, W) in enumerate(zip(levels, working, strict=True)):
+        if not lv.G.shape[0]:
+            continue
+        v = (lv.G @ x - lv.g) / row_scale(lv.G, lv.g, x)
+        v[W] = -np.inf
+        i = int(np.argmax(v))
+        if v[i] > worst:
+            worst, pick = float(v[i]), (j, i)
+    return pick
+
+
+@dataclass
+class LoopResult:
+    """Where :func:`active_set_loop` stopped."""
+
+    status: Status
+    x: np.ndarray
+    working: list[list[int]]
+    steps: list  # the recursion on the last working sets (ranks, multipliers)
+    iterations: int
+    message: str = ""
+    target_extras: dict | None = None  # what the last target call reported
+
+
+def active_set_loop(levels, working, x, target, max_iter: int, who: str) -> LoopResult:
+    """The primal active-set loop (module docstring) from ``x``, which meets every row outside
+    ``working`` (rows it violates must be in ``working``).
+
+    Args:
+        target: ``target(working) -> (x*, steps, extras)``, the lexicographic answer of the
+            equality problem of the working sets and the recursion on them (for the
+            multipliers); ``x*`` ``None`` when it could not be computed (``extras["message"]``
+            says why, ``extras["status"]`` how it ended).
+    """
+    steps: list = []
+    extras: dict = {}
+    for iterations in range(1, max_iter + 1):
+        goal, steps, extras = target(working)
+        if goal is None or not np.all(np.isfinite(goal)):
+            message = extras.get("message", f"{who}: the answer is not finite")
+            status = extras.get("status", Status.FAILED)
+            return LoopResult(status, x, working, steps, iterations, message, extras)
+        alpha, block = _blocking(levels, working, x, goal - x)
+        if block is not None:  # a row outside would be violated: it joins its level
+            x = x + alpha * (goal - x)
+            working[block[0]] = sorted([*working[block[0]], block[1]])
+            continue
+        x = goal
+        add = _most_violated(levels, working, x)
+        if add is not None:
+            working[add[0]] = sorted([*working[add[0]], add[1]])
+            continue
+        drop = to_drop(levels, working, steps, x)
+        if drop is None:
+            return LoopResult(Status.SOLVED, x, working, steps, iterations, "", extras)
+        working[drop[0]].remove(drop[1])
+    message = (
+        f"{who} active set: no optimum after {max_iter} iterations (resolver.max_iter); the "
+        "working sets were still changing"
+    )
+    return LoopResult(Status.MAX_ITER, x, working, steps, max_iter, message, extras)
+
+
+def default_max_iter(levels) -> int:
+    """``50 + 5 m`` for ``m`` inequality rows (each row joins and leaves a working set a few
+    times at most on the test draws)."""
+    return 50 + 5 * sum(lv.G.shape[0] for lv in levels)
+
+
+def solve_active_set(hierarchy: Hierarchy, rtol: float, max_iter: int | None) -> Solution:
+    """The lexicographic answer of a hierarchy with inequality rows (module docstring);
+    ``max_iter`` ``None``: :func:`default_max_iter`."""
+    t0 = time.perf_counter()
+    levels = compressed_levels(hierarchy, rtol)
+    n = hierarchy.n
+    # start at x = 0: the rows it violates (g < 0) begin in their level's working set
+    working = [sorted(np.flatnonzero(lv.g < 0).tolist()) for lv in levels]
+
+    def target(W):
+        goal, steps = recursion(levels, W)
+        return goal, steps, {}
+
+    bound = default_max_iter(levels) if max_iter is None else max_iter
+    out = active_set_loop(levels, working, np.zeros(n), target, bound, "pinv")
+    ok = out.status is Status.SOLVED
+    return Solution(
+        x=out.x if ok else np.full(n, np.nan),
+        status=out.status,
+        level_residuals=hierarchy.residuals(out.x) if ok else np.full(len(hierarchy), np.nan),
+        level_ranks=tuple(st.s.size for st in out.steps),
+        active_rows=hierarchy.active_switching_rows(),
+        solve_time_s=time.perf_counter() - t0,
+        failed_level=None if ok else 0,
+        message=out.message,
+        extras={
+            "iterations": out.iterations,
+            "inequality_active": tuple(np.asarray(W, dtype=int) for W in out.working),
+        },
+    )
