@@ -29,8 +29,9 @@ from stc.hierarchy import Hierarchy, Level, Task
 PROFILES = ("full_rank", "deficient_free", "deficient_linked", "switching", "near_singular")
 #: ``stc equiv --profile NAME``: the draws of each check, in turn
 #: hierarchies with inequality rows (``stc equiv --profile inequality``): the levels of the
-#: first three profiles, each with inequality rows beside (or instead of) its equality rows
-INEQUALITY_PROFILES = tuple(f"inequality:{p}" for p in PROFILES[:3])
+#: profiles without switching rows, each with inequality rows beside (or instead of) its
+#: equality rows (``near_singular``: the truncation acts on levels that have inequality rows)
+INEQUALITY_PROFILES = tuple(f"inequality:{p}" for p in PROFILES if p != "switching")
 PROFILE_SETS = {
     "default": PROFILES,
     "scaled": tuple(f"scaled:{p}" for p in PROFILES),
@@ -111,8 +112,11 @@ def draw_hierarchy(rng: np.random.Generator, profile: str, rtol: float = 1e-2) -
 def draw_inequality_hierarchy(rng: np.random.Generator, profile: str, rtol: float) -> Hierarchy:
     """A hierarchy with inequality rows at several levels: 5 to 40 variables, 2 to 6 levels.
 
-    Each level draws its rows as ``profile`` draws them (full rank, rank deficient, or linked to
-    the rows above, which makes degenerate and duplicate rows); a part of them, or all, become
+    Each level draws its rows as ``profile`` draws them (full rank, rank deficient, linked to
+    the rows above, which makes degenerate and duplicate rows, or with singular values on both
+    sides of ``rtol``, for the equality rows: an inequality row is never truncated, and nearly
+    dependent working rows are left to ``deficient_*``'s exact dependence); a part of them, or
+    all, become
     inequality rows ``G x <= g`` around a random point (so that some bind and some do not, and
     some cannot all be met), sometimes with an exact duplicate row; a last level is sometimes a
     box ``|x_i| <= c`` on every variable.
@@ -133,6 +137,8 @@ def draw_inequality_hierarchy(rng: np.random.Generator, profile: str, rtol: floa
             tasks.append(Task(A[:n_eq], b, f"eq{i}"))
         if n_eq < m:
             G = A[n_eq:]
+            if profile == "near_singular":  # the truncation acts on the equality rows only
+                G = rng.standard_normal((m - n_eq, n))
             g = G @ x0 + rng.standard_normal(m - n_eq) * float(rng.uniform(0.1, 2.0))
             if rng.random() < 0.3:  # an exact duplicate of one row
                 j = int(rng.integers(0, G.shape[0]))

@@ -33,6 +33,7 @@ import numpy as np
 
 from solvers.pinv_kernel import level_scale
 from stc.hierarchy import Hierarchy
+from stc.hierarchy_check import verify
 from stc.rank import truncated_svd
 
 #: a row's slack or multiplier counts as zero within this fraction of its scale
@@ -63,7 +64,19 @@ class _Step:
 
 def compressed_levels(hierarchy: Hierarchy, rtol: float) -> list[_Level]:
     """Each level's equality rows as the rank decision of the equality recursion keeps them
-    (module docstring; ``rtol = 0``: as they are), and its inequality rows."""
+    (module docstring; ``rtol = 0``: as they are), and its inequality rows.
+
+    Raises:
+        NonFiniteError: a NaN or Inf written into a task after it was built (named by
+            :func:`stc.hierarchy_check.verify`: a NaN bound compares false, so it would
+            otherwise pass for a row that is met).
+    """
+    if not all(
+        np.isfinite(t.A).all() and np.isfinite(t.b).all()
+        for lv in hierarchy.levels
+        for t in lv.tasks
+    ):
+        verify(hierarchy)
     n = hierarchy.n
     N = np.eye(n)
     out = []

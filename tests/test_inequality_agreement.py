@@ -1,0 +1,101 @@
+"""Random hierarchies with inequality rows at several levels: the pinv's active-set loop and the
+cascade (daqp, and the other backends here) agree to 1e-9, and the answer is lexicographically
+optimal (no level can be improved without a higher one getting worse)."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from solvers.draws import INEQUALITY_PROFILES, draw_hierarchy, relative_disagreement
+from solvers.equivalence import format_table, passes, run_equivalence
+from solvers.lexicographic import compressed_levels
+from solvers.pinv import PinvResolver
+from solvers.qp import available
+from solvers.registry import cascade_resolver, compiled_cascades
+from stc.hierarchy import Hierarchy, Level, Task
+
+OTHERS = [b for b in ("quadprog", "osqp", "piqp") if b in available()]
+PINV = PinvResolver()
+
+
+@settings(max_examples=40, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), profile=st.sampled_from(INEQUALITY_PROFILES))
+def test_pinv_and_the_daqp_cascade_agree(seed, profile):
+    h = draw_hierarchy(np.random.default_rng(seed), profile)
+    ref = PINV.solve(h)
+    assert ref.found, ref.message
+    for form in ("reduced", "frozen"):
+        sol = cascade_resolver("daqp", form=form).solve(h)
+        assert sol.found, sol.message
+        assert relative_disagreement(sol.x, ref.x) <= 1e-9
+
+
+@pytest.mark.skipif(not OTHERS, reason="no second backend here")
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), profile=st.sampled_from(INEQUALITY_PROFILES))
+def test_pinv_and_other_cascades_agree(seed, profile):
+    h = draw_hierarchy(np.random.default_rng(seed), profile)
+    ref = PINV.solve(h)
+    assert ref.found, ref.message
+    for backend in OTHERS:
+        sol = cascade_resolver(backend).solve(h)
+        assert sol.found, f"{backend}: {sol.message}"
+        assert relative_disagreement(sol.x, ref.x) <= 1e-9, backend
+
+
+def _level_objective(lv, x):
+    return float(np.sum((lv.E @ x - lv.e) ** 2) + np.sum(np.maximum(lv.G @ x - lv.g, 0.0) ** 2))
+
+
+@settings(max_examples=25, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), profile=st.sampled_from(INEQUALITY_PROFILES[:3]))
+def test_no_step_improves_a_level_without_worsening_one_above(seed, profile):
+    # an independent check of lexicographic optimality: random small steps from the answer
+    # never lower a level's objective while every level above stays as good
+    h = draw_hierarchy(np.random.default_rng(seed), profile)
+    x = PINV.solve(h).x
+    levels = compressed_levels(h, PINV.rtol)
+    f = [_level_objective(lv, x) for lv in levels]
+    rng = np.random.default_rng(seed ^ 0x5EED)
+    for _ in range(200):
+        y = x + 1e-3 * rng.standard_normal(h.n) * rng.random()
+        for k, lv in enumerate(levels):
+            fk = _level_objective(lv, y)
+            if fk < f[k] - 1e-9 * (1.0 + f[k]):
+                raise AssertionError(f"level {k} improved from {f[k]} to {fk}")
+            if fk > f[k] + 1e-13 * (1.0 + f[k]):
+                break  # this level got worse: the ones below may do anything
+
+
+def test_the_inequality_profile_of_stc_equiv():
+    backends = ["daqp", *OTHERS[:1], *compiled_cascades()]
+    results = run_equivalence(draws=8, seed=3, backends=backends, profile="inequality")
+    table = format_table(results, 1e-9)
+    for c in compiled_cascades():  # no inequality_rows: reported, not checked
+        assert results[f"cascade:{c}"] == {"skipped": "capabilities: no inequality_rows"}
+        assert "skipped" in table
+    checked = {k: e for k, e in results.items() if "skipped" not in e}
+    assert checked and all(passes(e, 1e-9) for e in checked.values()), table
+    assert "pinv" not in results  # the reference solved every draw
+
+
+def test_truncated_draws_agree_too():
+    # the near_singular levels: the truncation acts on equality rows beside inequality rows
+    rng = np.random.default_rng(11)
+    truncated = 0
+    for _ in range(12):
+        h = draw_hierarchy(rng, "inequality:near_singular")
+        ref = PINV.solve(h)
+        exact = PinvResolver(rtol=0.0).solve(h)
+        truncated += relative_disagreement(exact.x, ref.x) > 1e-6
+        sol = cascade_resolver("daqp").solve(h)
+        assert sol.found and relative_disagreement(sol.x, ref.x) <= 1e-9
+    assert truncated >= 3
+
+
+def test_an_equality_hierarchy_does_not_take_the_inequality_path():
+    h = Hierarchy([Level([Task(np.eye(3), np.ones(3))])])
+    assert not h.has_inequalities
+    assert "inequality_active" not in PINV.solve(h).extras
+    assert "inequality_active" not in cascade_resolver("daqp").solve(h).extras
