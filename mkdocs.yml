@@ -94,7 +94,10 @@ nav:
       - stc.config: api/stc.config.md
       - solvers.registry: api/solvers.registry.md
       - solvers.pinv: api/solvers.pinv.md
+      - solvers.pinv_active_set: api/solvers.pinv_active_set.md
       - solvers.cascade: api/solvers.cascade.md
+      - solvers.cascade_inequality: api/solvers.cascade_inequality.md
+      - solvers.lexicographic: api/solvers.lexicographic.md
       - solvers.qp: api/solvers.qp.md
       - solvers.qp.base: api/solvers.qp.base.md
       - solvers.replay: api/solvers.replay.md

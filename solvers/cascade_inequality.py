@@ -91,7 +91,8 @@ class InequalityCascade:
                 extras["status"] = polished.status
                 extras["message"] = f"polish (equality cascade): {polished.message}"
                 return None, [], extras
-            return polished.x, recursion(levels, W)[1], extras
+            frozen = [list(w) for w in W]  # the multipliers, only when the loop needs them
+            return polished.x, lambda: recursion(levels, frozen)[1], extras
 
         bound = self.owner.max_iter or default_max_iter(levels)
         out = active_set_loop(levels, working, x, target, bound, self.owner.name)

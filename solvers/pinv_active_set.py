@@ -92,8 +92,9 @@ def active_set_loop(levels, working, x, target, max_iter: int, who: str) -> Loop
     Args:
         target: ``target(working) -> (x*, steps, extras)``, the lexicographic answer of the
             equality problem of the working sets and the recursion on them (for the
-            multipliers); ``x*`` ``None`` when it could not be computed (``extras["message"]``
-            says why, ``extras["status"]`` how it ended).
+            multipliers; a list, or a callable that computes it when they are needed); ``x*``
+            ``None`` when it could not be computed (``extras["message"]`` says why,
+            ``extras["status"]`` how it ended).
     """
     steps: list = []
     extras: dict = {}
@@ -102,7 +103,7 @@ def active_set_loop(levels, working, x, target, max_iter: int, who: str) -> Loop
         if goal is None or not np.all(np.isfinite(goal)):
             message = extras.get("message", f"{who}: the answer is not finite")
             status = extras.get("status", Status.FAILED)
-            return LoopResult(status, x, working, steps, iterations, message, extras)
+            return LoopResult(status, x, working, [], iterations, message, extras)
         alpha, block = _blocking(levels, working, x, goal - x)
         if block is not None:  # a row outside would be violated: it joins its level
             x = x + alpha * (goal - x)
@@ -113,10 +114,14 @@ def active_set_loop(levels, working, x, target, max_iter: int, who: str) -> Loop
         if add is not None:
             working[add[0]] = sorted([*working[add[0]], add[1]])
             continue
+        if callable(steps):
+            steps = steps()
         drop = to_drop(levels, working, steps, x)
         if drop is None:
             return LoopResult(Status.SOLVED, x, working, steps, iterations, "", extras)
         working[drop[0]].remove(drop[1])
+    if callable(steps):
+        steps = steps()
     message = (
         f"{who} active set: no optimum after {max_iter} iterations (resolver.max_iter); the "
         "working sets were still changing"
