@@ -100,7 +100,10 @@ class CascadeResolver:
         self.name = f"cascade:{self.backend.name}" + (":native" if qp_native else "")
         self._states: dict[int, object] = {}  # one backend state per level: warm starts
         self._projector = ProjectorCascade(self) if form == "reduced" and not qp_native else None
-        self._inequality = None if qp_native else InequalityCascade(self)
+        # the points of its active-set loop: this backend's equality cascade on the compressed
+        # rows, which the rank decision has already made (rtol = 0)
+        polisher = lambda: CascadeResolver(backend, 0.0, form, accuracy=self.accuracy)  # noqa: E731
+        self._inequality = None if qp_native else InequalityCascade(self, polisher)
         if qp_native:  # this instance's capabilities
             self.capabilities = dataclasses.replace(self.capabilities, inequality_rows=False)
 

@@ -59,18 +59,18 @@ RIDGE = 1e-6
 class InequalityCascade:
     """The inequality-row path of a :class:`solvers.cascade.CascadeResolver` (module docstring)."""
 
-    def __init__(self, owner):
-        self.owner = owner  # backend, rtol, accuracy, name
+    def __init__(self, owner, make_polisher):
+        """``owner``: the resolver (backend, rtol, accuracy, form, name, max_iter);
+        ``make_polisher()``: its equality cascade at ``rtol = 0`` (built on first use)."""
+        self.owner = owner
         self.backend = owner.backend
         self._states: dict[int, object] = {}
-        self._polisher = None  # the equality cascade on the compressed rows, built on first use
+        self._make_polisher = make_polisher
+        self._polisher = None
 
     def _polish(self, hierarchy: Hierarchy) -> Solution:
         if self._polisher is None:
-            from solvers.cascade import CascadeResolver  # the module that imports this one
-
-            o = self.owner
-            self._polisher = CascadeResolver(o.backend.name, 0.0, o.form, accuracy=o.accuracy)
+            self._polisher = self._make_polisher()
         return self._polisher.solve(hierarchy)
 
     def solve(self, hierarchy: Hierarchy) -> Solution:
@@ -86,7 +86,7 @@ class InequalityCascade:
 
         def target(W):
             polished = self._polish(_equality_hierarchy(hierarchy, levels, W))
-            extras = {"solution": polished}
+            extras: dict[str, object] = {"solution": polished}
             if not polished.found:
                 extras["status"] = polished.status
                 extras["message"] = f"polish (equality cascade): {polished.message}"
