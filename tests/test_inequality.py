@@ -239,3 +239,13 @@ def test_an_inequality_row_changed_after_construction_is_named(backend):
     h.levels[0].tasks[0].b[1] = np.nan
     with pytest.raises(NonFiniteError, match=r"'box'.b.*\(1,\)"):
         resolver(backend, "reduced").solve(h)
+
+
+def test_the_qpbench_recording_refuses_inequality_rows():
+    # its layout records equality and switching rows only: replayed, an inequality row would
+    # come back as an equality
+    from stc.app.qpbench.record import pack
+
+    sol = PinvResolver().solve(_box_hierarchy())
+    with pytest.raises(InputValueError, match="inequality rows"):
+        pack([(_box_hierarchy(), sol)], {})

@@ -48,6 +48,11 @@ def record_meta(cfg, rcfg, Ts: float) -> dict:
 
 
 def _structure(h: Hierarchy) -> tuple:
+    if h.has_inequalities:  # their kind is not in the layout: replayed, they would be equalities
+        raise InputValueError(
+            "qpbench recording: the hierarchy has inequality rows, which the recording does "
+            "not store (equality and switching rows only)"
+        )
     return tuple(
         (lv.name, tuple((t.name, t.A.shape[0], t.switching is not None) for t in lv.tasks))
         for lv in h.levels
