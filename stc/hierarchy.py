@@ -399,7 +399,10 @@ class Solution:
         solve_time_s: wall time of the solve.
         failed_level: index of the first level that failed, or ``None``.
         message: a human-readable reason when ``status`` is not ``SOLVED``.
-        extras: backend-specific figures (iterations, achieved accuracy, ...).
+        extras: backend-specific figures (iterations, achieved accuracy, ...); for a
+            hierarchy with inequality rows, ``"inequality_active"``: per level, the indices (in
+            the level's inequality rows, task order) of the rows the answer meets with equality
+            or violates (its working sets).
     """
 
     x: np.ndarray
