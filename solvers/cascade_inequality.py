@@ -43,7 +43,7 @@ import numpy as np
 
 from solvers.lexicographic import compressed_levels, recursion, row_scale
 from solvers.pinv_active_set import active_set_loop, default_max_iter
-from solvers.pinv_kernel import level_scale, unit_scale
+from solvers.pinv_kernel import unit_scale
 from solvers.qp.base import QPProblem, check
 from stc.hierarchy import Hierarchy, Level, Solution, Status, Task
 from stc.rank import truncated_svd
@@ -129,8 +129,9 @@ class InequalityCascade:
         iterations = 0
         for i, lv in enumerate(levels):
             rows = np.vstack([lv.E, lv.G])
-            big = float(np.abs(rows).max()) if rows.size else 0.0
-            c = level_scale(rows) * (unit_scale(big) if big > 0 else 1.0)  # one factor a level
+            # one power of two for the whole level (its least squares keep their weights), which
+            # brings its largest entry to order 1
+            c = unit_scale(float(np.abs(rows).max())) if rows.size else 1.0
             E, e, G, g = lv.E * c, lv.e * c, lv.G * c, lv.g * c
             k, mi = Z.shape[1], G.shape[0]
             # the rows are compressed already: the noise floor alone (stc.rank)
@@ -144,7 +145,7 @@ class InequalityCascade:
             else:
                 P = np.zeros((k + mi, k + mi))
                 # the directions the level leaves free get a small weight, which makes P
-                # definite (the polish then removes its bias: it decides only the active sets)
+                # definite (the active-set loop removes its bias: it decides the sets only)
                 Vn = svd.Vt_null
                 P[:k, :k] = M.T @ M + RIDGE * (Vn.T @ Vn)
                 P[k:, k:] = np.eye(mi)

@@ -7,7 +7,12 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from solvers.draws import INEQUALITY_PROFILES, draw_hierarchy, relative_disagreement
+from solvers.draws import (
+    INEQUALITY_PROFILES,
+    draw_hierarchy,
+    relative_disagreement,
+    scale_levels,
+)
 from solvers.equivalence import format_table, passes, run_equivalence
 from solvers.lexicographic import compressed_levels
 from solvers.pinv import PinvResolver
@@ -99,3 +104,18 @@ def test_an_equality_hierarchy_does_not_take_the_inequality_path():
     assert not h.has_inequalities
     assert "inequality_active" not in PINV.solve(h).extras
     assert "inequality_active" not in cascade_resolver("daqp").solve(h).extras
+
+
+@pytest.mark.parametrize("seed", [0, 1, 2])
+def test_a_level_scaled_by_its_own_factor_keeps_the_answer(seed):
+    # each level times 10^k, k in [-6, 6]: the level's least squares (and its slacks) scale
+    # together, so the lexicographic answer is the unscaled one, in both formulations
+    rng = np.random.default_rng(seed)
+    h = draw_hierarchy(rng, INEQUALITY_PROFILES[seed % 3])
+    scaled = scale_levels(rng, h, decades=(-6, 6))
+    ref = PINV.solve(h)
+    assert ref.found
+    for r in (PINV, cascade_resolver("daqp")):
+        sol = r.solve(scaled)
+        assert sol.found, sol.message
+        assert relative_disagreement(sol.x, ref.x) <= 1e-9, r
