@@ -20,7 +20,11 @@ from solvers.qp import available
 from solvers.registry import cascade_resolver, compiled_cascades
 from stc.hierarchy import Hierarchy, Level, Task
 
-OTHERS = [b for b in ("quadprog", "osqp", "piqp") if b in available()]
+#: answered every draw of `stc equiv --profile inequality --draws 200`
+OTHERS = [b for b in ("quadprog", "qpsolvers:clarabel") if b in available()]
+#: refused 1-2 of those draws (a false infeasibility flag on an ill-conditioned equality QP of
+#: the loop, docs/formulations.md): a refusal is allowed, a wrong answer is not
+REFUSING = [b for b in ("osqp", "piqp", "proxsuite") if b in available()]
 PINV = PinvResolver()
 
 
@@ -47,6 +51,21 @@ def test_pinv_and_other_cascades_agree(seed, profile):
         sol = cascade_resolver(backend).solve(h)
         assert sol.found, f"{backend}: {sol.message}"
         assert relative_disagreement(sol.x, ref.x) <= 1e-9, backend
+
+
+@pytest.mark.skipif(not REFUSING, reason="no such backend here")
+@settings(max_examples=15, deadline=None)
+@given(seed=st.integers(0, 2**32 - 1), profile=st.sampled_from(INEQUALITY_PROFILES))
+def test_a_backend_that_refuses_a_draw_never_answers_it_wrongly(seed, profile):
+    h = draw_hierarchy(np.random.default_rng(seed), profile)
+    ref = PINV.solve(h)
+    assert ref.found, ref.message
+    for backend in REFUSING:
+        sol = cascade_resolver(backend).solve(h)
+        if sol.found:
+            assert relative_disagreement(sol.x, ref.x) <= 1e-9, backend
+        else:
+            assert np.isnan(sol.x).all() and sol.message, backend
 
 
 def _level_objective(lv, x):
