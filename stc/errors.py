@@ -80,6 +80,15 @@ class CompileError(StcError, RuntimeError):
     message."""
 
 
+class NotCompilable(CompileError, TypeError):
+    """A task the compiled stack tick (``stc.codegen.stack_tick``) cannot reproduce: names the
+    task, its type and what the compiler takes."""
+
+    def __init__(self, task: str, kind: str, msg: str):
+        self.task, self.kind = task, kind
+        super().__init__(f"task {task!r} ({kind}): not compilable; {msg}")
+
+
 class OutputLocked(StcError, RuntimeError):
     """Another stc command holds the ``--out`` folder: two commands writing one folder would mix
     their files (one renaming the other's open log)."""

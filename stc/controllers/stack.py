@@ -25,6 +25,7 @@ from stc.measurement import Command, Measurement
 from stc.robot import Robot
 from stc.stack_config import ConfiguredStack, build_stack
 from stc.tasks import ForceTask, FrameTask
+from stc.validate import bool_option
 
 
 @dataclass
@@ -35,8 +36,19 @@ class StackParams:
     final_window_s: float = 1.0  # metrics: the force at the end is the mean over this window
     # metrics, where the scene logs no x_contact: in contact while |F| on the force rows is above
     contact_threshold_N: float = 0.5
+    # the rows of every level from one compiled C call (stc.codegen.stack_tick), certified
+    # against the Python rows one tick in check_every (the Python rows answer where they differ)
+    compiled: bool = False
+    check_every: int = 100
 
     def __post_init__(self):
+        bool_option("controller.compiled", self.compiled)
+        if isinstance(self.check_every, bool) or not isinstance(self.check_every, int):
+            raise ConfigError(
+                "controller.check_every", f"must be an int >= 1, got {self.check_every!r}"
+            )
+        if self.check_every < 1:
+            raise ConfigError("controller.check_every", f"must be >= 1, got {self.check_every!r}")
         if self.command not in ("position", "velocity"):
             raise ConfigError(
                 "controller.command", f"must be 'position' or 'velocity', got {self.command!r}"
@@ -72,6 +84,11 @@ class StackController:
         self.switching = [e.task for e in self.config.entries if e.task.order == 1]
         self.info: dict = {}
         self.t0 = 0.0
+        self.compiled = None
+        if params.compiled:  # NotCompilable names a task the compiler does not take
+            from stc.codegen.stack_tick import CompiledStack
+
+            self.compiled = CompiledStack(self.config.stack, robot, params.check_every)
 
     @property
     def stack(self):
@@ -80,12 +97,18 @@ class StackController:
     def reset(self, m: Measurement) -> None:
         self.integrator.reset(m.q, m.qd)
         self.config.reset(self.robot, m.q)
+        if self.compiled is not None:
+            self.compiled.reset()
         self.t0 = m.t
 
     def step(self, m: Measurement) -> Command:
         self.config.set_targets(m.t - self.t0)
-        sol = self.resolver.solve(self.config.stack.hierarchy(self.robot, m))
+        rows = self.config.stack if self.compiled is None else self.compiled
+        sol = self.resolver.solve(rows.hierarchy(self.robot, m))
         info = solution_info(sol)
+        if self.compiled is not None:
+            info["compiled"] = self.compiled.last_compiled
+            info["compiled_failures"] = self.compiled.failures
         if self.force is not None:
             info.update(phi=self.force.phi.copy(), sigma=self.force.sigma.copy())
             info["gain"] = np.array(self.force.gain_law.gain, dtype=float)

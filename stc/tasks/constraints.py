@@ -106,20 +106,32 @@ class ForceTask(TaskBase):
         self.d_sigma = BackwardDifference(gain_law.Ts)  # 000 pseudo-code line 7
         self.phi = np.zeros(k)
         self.sigma = np.zeros(k)
+        self.last_gain = np.zeros(k)
 
     def reset(self) -> None:
         self.d_sigma.reset()
         self.gain_law.reset()
 
-    def compute(self, robot: Robot, m: Measurement) -> Task:
+    def advance(self, m: Measurement) -> np.ndarray:
+        """This tick's state update: ``sigma``, ``phi`` and the switching gain ``g`` (kept in
+        ``last_gain`` and returned), without the rows; the compiled tick (stc.codegen) runs it
+        in Python and computes the rows from ``phi`` and ``g``."""
         if m.wrench is None:
             raise InputValueError(f"task {self.name!r} needs the F/T wrench (000 eq. (23)-(25))")
         self.sigma = m.wrench[self.rows] - self.target  # 000 eq. (23)-(25)
         self.phi = self.sigma + self.Kc * self.d_sigma.update(self.sigma)  # 000 eq. (22)
-        g = self.gain_law.update(self.phi)  # 000 eq. (13)-(17)
+        self.last_gain = self.gain_law.update(self.phi)  # 000 eq. (13)-(17)
+        return self.last_gain
+
+    def compute(self, robot: Robot, m: Measurement) -> Task:
+        self.advance(m)
+        return self.rows_from_state(robot, m)
+
+    def rows_from_state(self, robot: Robot, m: Measurement) -> Task:
+        """The rows of the ``phi`` and ``g`` of the last :meth:`advance` (no state update)."""
         Jn = robot.frame_jacobian(m.q, self.frame, "local")
         A = -self.Kc[:, None] * Jn[self.rows]  # 000 eq. (27), sign: module docstring
-        return equality_smc_task(A, self.phi, g, self.name)  # 000 eq. (27)
+        return equality_smc_task(A, self.phi, self.last_gain, self.name)  # 000 eq. (27)
 
     def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
         """The part of ``phi`` that ``qd`` moves, under the contact model of 000 eq. (28) with

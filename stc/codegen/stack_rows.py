@@ -1,0 +1,240 @@
+"""The rows of the tasks of :mod:`stc.tasks` as CasADi SX, one compiler per task type.
+
+Each compiler mirrors its task's ``compute`` (and the same paper equations) on the symbols
+``q``, ``qd`` and a parameter vector ``p`` of the task's own: its gains, targets and, for a
+stateful task, the values its state update produced this tick. It returns a :class:`TaskRows`:
+
+- ``A`` ``(m, n)``, ``b`` ``(m,)`` and ``act`` (``(m,)`` the switching activation, ``None`` for
+  equality rows) as SX of ``q, qd, p``; ``phi`` the value a switching task keeps in ``task.phi``;
+- ``pack(task, robot, m, out)``: writes the task's parameters of this tick into ``out``, the
+  task's slice of ``p`` (targets change every tick, so they are inputs, not constants);
+- ``unpack(task, phi)``: stores ``phi`` back in the task, as its ``compute`` would.
+
+What the graph takes as constants is what decides the rows' shape: the task type, its frame,
+mask, reference, form and activation, and the robot's limits (which rows are finite). A task the
+compiler does not know raises :class:`stc.errors.NotCompilable` naming it; the caller never gets
+a row it cannot reproduce.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+
+import casadi as ca
+import numpy as np
+
+from stc.errors import NotCompilable, StateError
+from stc.measurement import Measurement
+from stc.robot import Robot
+from stc.tasks import ForceTask, FrameTask, JointLimitTask, JointSpeedLimitTask, PostureTask
+from stc.tasks.base import TaskBase
+
+Pack = Callable[[TaskBase, Robot, Measurement, np.ndarray], None]
+
+
+@dataclass
+class TaskRows:
+    """One task's rows as SX, and how its parameters go in and its ``phi`` comes out."""
+
+    A: ca.SX
+    b: ca.SX
+    act: ca.SX | None
+    phi: ca.SX | None
+    p: ca.SX
+    pack: Pack
+    unpack: Callable[[TaskBase, np.ndarray], None] | None = None
+
+
+class Kinematics:
+    """Per frame, once per graph: the world pose, world-aligned and local Jacobians and the
+    drift ``Jdot_w qd`` (Pinocchio's classical acceleration at ``qdd = 0``: ``d/dt (J_w qd)``
+    along ``qd``, linear rows the origin's acceleration, angular rows ``d omega / dt``)."""
+
+    def __init__(self, robot: Robot, q: ca.SX, qd: ca.SX):
+        self.robot, self.q, self.qd = robot, q, qd
+        self._cache: dict[str, tuple] = {}
+
+    def frame(self, name: str) -> tuple[ca.SX, ca.SX, ca.SX, ca.SX]:
+        """``(T, J_w, J_l, drift_w)`` of the frame ``name``."""
+        if name not in self._cache:
+            fns = self.robot.symbolic(name)  # raises the robot's RobotModelError if unknown
+            T, Jw = fns.fk(self.q), fns.jacobian(self.q)
+            R = T[:3, :3]
+            Jl = ca.vertcat(ca.mtimes(R.T, Jw[:3, :]), ca.mtimes(R.T, Jw[3:, :]))
+            drift = ca.jtimes(ca.mtimes(Jw, self.qd), self.q, self.qd)
+            self._cache[name] = (T, Jw, Jl, drift)
+        return self._cache[name]
+
+
+def log3_sx(R: ca.SX) -> ca.SX:
+    """The SO(3) log map as Pinocchio's ``log3`` computes it: ``theta = acos((tr - 1) / 2)``,
+    ``w = theta / (2 sin theta) [R21 - R12, R02 - R20, R10 - R01]`` (a Taylor series below
+    1e-4 rad) and, within 1e-2 of pi, the axis from the diagonal (the sign from the skew part)."""
+    tr = R[0, 0] + R[1, 1] + R[2, 2]
+    c = ca.fmin(ca.fmax((tr - 1) / 2, -1.0), 1.0)
+    theta = ca.acos(c)
+    v = ca.vertcat(R[2, 1] - R[1, 2], R[0, 2] - R[2, 0], R[1, 0] - R[0, 1])
+    t = ca.if_else(theta < 1e-4, 1 + theta**2 / 6, theta / ca.sin(theta))
+    regular = t / 2 * v
+    cphi = -c  # cos(theta - pi)
+    beta = theta**2 / (1 + cphi)
+    diag = ca.vertcat(R[0, 0], R[1, 1], R[2, 2])
+    mag = ca.sqrt(ca.fmax((diag + cphi) * beta, 0.0))
+    sgn = ca.if_else(v > 0, 1.0, -1.0)
+    near_pi = sgn * mag
+    return ca.if_else(theta > np.pi - 1e-2, near_pi, regular)
+
+
+def _six(v) -> np.ndarray:
+    return np.broadcast_to(np.asarray(v, dtype=float), (6,))
+
+
+def frame_rows(task: FrameTask, kin: Kinematics) -> TaskRows:
+    """:meth:`FrameTask.compute` (000 eq. (29)-(30)) and :meth:`FrameTask.velocity_rows` (003
+    eq. (3), (18)); ``p = [p_ref(3), R_ref(9, column-major), v_ref(6), a_ref(6), kp(6), kd(6)]``."""
+    p = ca.SX.sym(f"p_{task.name}", 36)
+    T, Jw, Jl, drift = kin.frame(task.frame)
+    R = T[:3, :3]
+    R_ref = ca.reshape(p[3:12], 3, 3)
+    e = ca.vertcat(p[0:3] - T[:3, 3], log3_sx(ca.mtimes(R_ref, R.T)))
+    v_ref, a_ref, kp, kd = p[12:18], p[18:24], p[24:30], p[30:36]
+    if task.form == "velocity":
+        r = v_ref + kp * e  # 003 eq. (18)
+    else:
+        a_c = a_ref + kd * (v_ref - ca.mtimes(Jw, kin.qd)) + kp * e  # 000 eq. (30)
+        r = a_c - drift  # 000 eq. (29)
+    if task.reference == "world":
+        A, b = Jw, r
+    else:  # the frame's axes: R^T per 3-block
+        A, b = Jl, ca.vertcat(ca.mtimes(R.T, r[:3]), ca.mtimes(R.T, r[3:]))
+    rows = [int(i) for i in task.rows]
+
+    def pack(t: TaskBase, robot: Robot, m: Measurement, out: np.ndarray) -> None:
+        assert isinstance(t, FrameTask)
+        if t.target is None:
+            raise StateError(f"task {t.name!r}: no target; call set_target(pose) first")
+        out[0:3] = t.target[:3, 3]
+        out[3:12] = t.target[:3, :3].ravel(order="F")
+        out[12:18], out[18:24] = t.v_ref, t.a_ref
+        out[24:30], out[30:36] = _six(t.kp), _six(t.kd)
+
+    return TaskRows(A[rows, :], b[rows], None, None, p, pack)
+
+
+def posture_rows(task: PostureTask, kin: Kinematics) -> TaskRows:
+    """000 eq. (31): ``I qdd = K_p (q_t - q) - K_d qd``; ``p = [q_t(n), kp(n), kd(n)]``."""
+    n = kin.robot.n
+    p = ca.SX.sym(f"p_{task.name}", 3 * n)
+    b = p[n : 2 * n] * (p[:n] - kin.q) - p[2 * n :] * kin.qd  # 000 eq. (31)
+
+    def pack(t: TaskBase, robot: Robot, m: Measurement, out: np.ndarray) -> None:
+        assert isinstance(t, PostureTask)
+        out[:n] = t._target(robot)  # its shape checks, as compute makes them
+        out[n : 2 * n], out[2 * n :] = t.kp, t.kd
+
+    return TaskRows(ca.SX.eye(n), b, None, None, p, pack)
+
+
+def _store_phi(t: TaskBase, phi: np.ndarray) -> None:
+    t.phi = phi  # type: ignore[attr-defined] - every switching task of stc.tasks has one
+
+
+def _pos(phi: ca.SX) -> ca.SX:
+    return ca.if_else(phi > 0, 1.0, 0.0)  # 002 eq. (9)
+
+
+def joint_limit_rows(task: JointLimitTask, kin: Kinematics) -> TaskRows:
+    """003 eq. (25) on the limits: ``phi = [q - (q_max - margin) + K qd; (q_min + margin) - q -
+    K qd]``, rows ``[K I; -K I] qdd = -u+`` while ``phi > 0`` (002 eq. (17)); in velocity form
+    ``A qd <= -sigma``. ``p = [margin(n), K, u+]``; a joint without a limit has no active row."""
+    robot, n, q, qd = kin.robot, kin.robot.n, kin.q, kin.qd
+    p = ca.SX.sym(f"p_{task.name}", n + 2)
+    margin, K, gain = p[:n], p[n], p[n + 1]
+    finite = np.concatenate([np.isfinite(robot.upper), np.isfinite(robot.lower)])
+    up = ca.DM(np.where(np.isfinite(robot.upper), robot.upper, 0.0))
+    lo = ca.DM(np.where(np.isfinite(robot.lower), robot.lower, 0.0))
+    sigma = ca.vertcat(q - (up - margin), (lo + margin) - q)
+    phi_raw = ca.vertcat(q - (up - margin) + K * qd, (lo + margin) - q - K * qd)  # 003 eq. (25)
+    fin = ca.DM(finite.astype(float))
+    phi = ca.if_else(fin > 0, phi_raw, -np.inf)
+    A = ca.vertcat(K * ca.SX.eye(n), -K * ca.SX.eye(n))
+    if task.form == "velocity":
+        A = ca.diag(fin) @ A
+        b = ca.if_else(fin > 0, -sigma, 0.0)  # 003 eq. (25): phi <= 0
+        act = _pos(phi) if task.activation == "violated" else fin
+    else:
+        b, act = -gain * ca.DM.ones(2 * n), _pos(phi)  # 002 eq. (17)
+
+    def pack(t: TaskBase, robot: Robot, m: Measurement, out: np.ndarray) -> None:
+        assert isinstance(t, JointLimitTask)
+        out[:n] = np.broadcast_to(t.margin, (n,))
+        out[n], out[n + 1] = t.K, 0.0 if t.gain is None else t.gain
+
+    return TaskRows(A, b, act, phi, p, pack, _store_phi)
+
+
+def joint_speed_limit_rows(task: JointSpeedLimitTask, kin: Kinematics) -> TaskRows:
+    """003 eq. (12) per joint: ``phi = |qd| - qd_max``, rows ``diag(sign qd) qdd = -u+`` while
+    ``phi > 0`` (002 eq. (17)); velocity form ``[I; -I] qd <= [qd_max; qd_max]``.
+    ``p = [qd_max(n), u+]``."""
+    n, qd = kin.robot.n, kin.qd
+    p = ca.SX.sym(f"p_{task.name}", n + 1)
+    lim, gain = p[:n], p[n]
+    if task.form == "velocity":
+        phi = ca.vertcat(qd - lim, -qd - lim)
+        A = ca.vertcat(ca.SX.eye(n), -ca.SX.eye(n))
+        b = ca.vertcat(lim, lim)
+        act = _pos(phi) if task.activation == "violated" else ca.DM.ones(2 * n)
+    else:
+        phi = ca.fabs(qd) - lim  # 003 eq. (12)
+        A, b, act = ca.diag(ca.sign(qd)), -gain * ca.DM.ones(n), _pos(phi)  # 002 eq. (17)
+
+    def pack(t: TaskBase, robot: Robot, m: Measurement, out: np.ndarray) -> None:
+        assert isinstance(t, JointSpeedLimitTask)
+        out[:n] = t._limit(robot)
+        out[n] = 0.0 if t.gain is None else t.gain
+
+    return TaskRows(A, b, act, phi, p, pack, _store_phi)
+
+
+def force_rows(task: ForceTask, kin: Kinematics) -> TaskRows:
+    """000 eq. (27): ``-K_c H J_n qdd = -g o sign(phi)``. ``phi`` and ``g`` come from the task's
+    own state update (:meth:`ForceTask.advance`, 000 eq. (13)-(25), run in Python by the caller
+    before ``pack``); ``p = [phi(k), g(k), Kc(k)]``."""
+    k = task.rows.size
+    p = ca.SX.sym(f"p_{task.name}", 3 * k)
+    phi, g, Kc = p[:k], p[k : 2 * k], p[2 * k :]
+    Jl = kin.frame(task.frame)[2]
+    rows = [int(i) for i in task.rows]
+    A = -ca.diag(Kc) @ Jl[rows, :]  # 000 eq. (27), sign: stc.tasks.constraints
+    b = -g * ca.sign(phi)  # 000 eq. (27)
+
+    def pack(t: TaskBase, robot: Robot, m: Measurement, out: np.ndarray) -> None:
+        assert isinstance(t, ForceTask)
+        out[:k], out[k : 2 * k], out[2 * k :] = t.phi, t.last_gain, t.Kc
+
+    return TaskRows(A, b, None, None, p, pack)
+
+
+COMPILERS: dict[type, Callable[[TaskBase, Kinematics], TaskRows]] = {
+    FrameTask: frame_rows,  # type: ignore[dict-item]
+    PostureTask: posture_rows,  # type: ignore[dict-item]
+    JointLimitTask: joint_limit_rows,  # type: ignore[dict-item]
+    JointSpeedLimitTask: joint_speed_limit_rows,  # type: ignore[dict-item]
+    ForceTask: force_rows,  # type: ignore[dict-item]
+}
+#: tasks whose state the caller advances in Python before packing (``advance(m)``)
+STATEFUL = (ForceTask,)
+
+
+def task_rows(task: TaskBase, kin: Kinematics) -> TaskRows:
+    """The compiler of ``task``'s exact type; :class:`NotCompilable` naming it otherwise."""
+    compiler = COMPILERS.get(type(task))
+    if compiler is None:
+        raise NotCompilable(
+            task.name,
+            type(task).__name__,
+            f"the compiled stack tick takes {sorted(c.__name__ for c in COMPILERS)}",
+        )
+    return compiler(task, kin)

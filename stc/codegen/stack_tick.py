@@ -1,0 +1,240 @@
+"""The rows of every level of a :class:`stc.tasks.Stack` from one compiled C call.
+
+``CompiledStack(stack, robot)`` builds one CasADi SX function of the whole stack
+(:mod:`stc.codegen.stack_rows`, one compiler per task type, the kinematics of each frame built
+once from the CasADi twin :mod:`stc.robot_symbolic`)::
+
+    stc_stack_<key>(q, qd, p) -> (A, b, act, phi)
+
+``A`` holds the rows of all levels, row-major; ``b`` their right-hand sides; ``act`` the switching
+activation of every row (``phi > 0`` and the sign terms are computed in the graph); ``phi`` what
+the switching tasks keep. ``p`` is every task's parameters of the tick (targets, gains; the
+force rows' ``phi`` and ``g``, which the tasks' own Python state update gives), packed at every
+call, so one library serves every target. It is generated as C, compiled once into the compile
+cache (:mod:`stc.codegen.compile`) and called through ctypes.
+
+:meth:`CompiledStack.hierarchy` is the drop-in of ``Stack.hierarchy``. Its certificate: where
+``check`` (every ``check_every``-th tick, the first after a reset included) the Python rows are
+computed too (they advance the tasks' state, as the Python tick does), the compiled rows are made
+from the same state and compared, to :data:`RTOL` relative per task (``max |dA|, |db|`` over
+``max(1, max |A|, |b|)``; the activations exactly); a mismatch, or a non-finite compiled row on
+any tick, makes the Python rows answer and is counted in ``failures`` (``failed_checks`` for
+mismatches) and logged.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import logging
+
+import casadi as ca
+import numpy as np
+
+from stc.codegen.compile import CompiledFunction, compile_library, generate_source
+from stc.codegen.stack_rows import STATEFUL, Kinematics, TaskRows, task_rows
+from stc.errors import InputValueError, ShapeError
+from stc.hierarchy import Hierarchy, Level, Task
+from stc.measurement import Measurement
+from stc.robot import Robot
+from stc.tasks import Stack
+from stc.tasks.base import TaskBase
+
+log = logging.getLogger(__name__)
+
+#: the certificate's tolerance: compiled and Python rows equal to this, relative
+RTOL = 1e-9
+
+
+def build_stack_function(stack: Stack, robot: Robot) -> tuple[ca.Function, list[TaskRows]]:
+    """The SX function of the stack's rows (module docstring) and each task's :class:`TaskRows`
+    (in ``stack.tasks`` order). Raises ``NotCompilable`` for a task no compiler takes."""
+    q, qd = ca.SX.sym("q", robot.n), ca.SX.sym("qd", robot.n)
+    kin = Kinematics(robot, q, qd)
+    parts = [task_rows(t, kin) for t in stack.tasks]
+    cols = stack.joints
+    A = ca.vertcat(*[p.A for p in parts])
+    if cols is not None:  # the driven joints' columns only (Stack._driven)
+        idx = list(range(robot.n))[cols] if isinstance(cols, slice) else [int(c) for c in cols]
+        A = A[:, idx]
+    b = ca.vertcat(*[p.b for p in parts])
+    act = ca.vertcat(*[p.act if p.act is not None else ca.DM.ones(p.b.numel()) for p in parts])
+    phis = [p.phi for p in parts if p.phi is not None]
+    phi = ca.vertcat(*phis) if phis else ca.SX.zeros(1)
+    params = ca.vertcat(*[p.p for p in parts])
+    key = hashlib.sha256(repr((robot.name, robot.n, repr(stack))).encode()).hexdigest()[:10]
+    fn = ca.Function(
+        f"stc_stack_{key}",
+        [q, qd, params],
+        # dense outputs (a structural zero is still written); A.T column-major: A row-major
+        [ca.densify(x) for x in (ca.reshape(A.T, -1, 1), b, act, phi)],
+        ["q", "qd", "p"],
+        ["A", "b", "act", "phi"],
+        {"cse": True},
+    )
+    return fn, parts
+
+
+def _relative(x: np.ndarray, ref: np.ndarray) -> float:
+    if x.shape != ref.shape:
+        return np.inf
+    scale = max(1.0, float(np.max(np.abs(ref), initial=0.0)))
+    return float(np.max(np.abs(x - ref), initial=0.0)) / scale
+
+
+def rows_disagreement(h: Hierarchy, ref: Hierarchy) -> float:
+    """The largest relative difference of any task's ``A`` or ``b`` (module docstring); ``inf``
+    where a shape or an activation differs."""
+    worst = 0.0
+    if len(h.levels) != len(ref.levels):
+        return np.inf
+    for lv, lr in zip(h.levels, ref.levels, strict=True):
+        if len(lv.tasks) != len(lr.tasks):
+            return np.inf
+        for t, r in zip(lv.tasks, lr.tasks, strict=True):
+            if (t.switching is None) != (r.switching is None):
+                return np.inf
+            if t.switching is not None and not np.array_equal(t.switching, r.switching):
+                return np.inf
+            worst = max(worst, _relative(t.A, r.A), _relative(t.b, r.b))
+    return worst
+
+
+class CompiledStack:
+    """One compiled call for the rows of ``stack`` on ``robot`` (module docstring).
+
+    Args:
+        stack: the stack; its tasks are read (targets, gains, state) at every call.
+        robot: the robot whose kinematics the graph holds.
+        check_every: certify one tick in this many (``1``: every tick; the first tick after
+            :meth:`reset` always).
+        cache_dir: the compile cache (default ``~/.cache/stc/codegen``).
+
+    Raises:
+        NotCompilable: a task no compiler takes (naming it).
+        CompileError: no C compiler, or it failed.
+    """
+
+    def __init__(self, stack: Stack, robot: Robot, check_every: int = 100, cache_dir=None):
+        if isinstance(check_every, bool) or not isinstance(check_every, int) or check_every < 1:
+            raise InputValueError(f"check_every: expected an int >= 1, got {check_every!r}")
+        self.stack, self.robot, self.check_every = stack, robot, check_every
+        fn, self.parts = build_stack_function(stack, robot)
+        self.function = fn
+        self.library = compile_library(generate_source(fn), fn.name(), cache_dir)
+        self.compiled = CompiledFunction(self.library, fn)
+        self._q, self._qd, self._p = (np.zeros(fn.nnz_in(i)) for i in range(3))
+        self._outs = [np.zeros(fn.nnz_out(i)) for i in range(4)]
+        self._plan = self.compiled.plan([self._q, self._qd, self._p], self._outs)
+        self._layout(fn)
+        self.ticks = self.checks = self.failed_checks = self.failures = 0
+        self.last_compiled = False
+        self.last_disagreement = 0.0
+
+    def _layout(self, fn: ca.Function) -> None:
+        """Slices of ``p``, of the rows and of ``phi`` per task; the levels' structure."""
+        tasks = self.stack.tasks
+        self._tasks: list[tuple[TaskBase, TaskRows, slice, slice, slice | None]] = []
+        p0 = r0 = f0 = 0
+        for t, part in zip(tasks, self.parts, strict=True):
+            k, m = part.p.numel(), part.b.numel()
+            fs = None
+            if part.phi is not None:
+                fs = slice(f0, f0 + part.phi.numel())
+                f0 += part.phi.numel()
+            self._tasks.append((t, part, slice(p0, p0 + k), slice(r0, r0 + m), fs))
+            p0, r0 = p0 + k, r0 + m
+        self.rows = r0
+        self.columns = fn.nnz_out(0) // max(r0, 1)
+        self._stateful = [t for t in tasks if isinstance(t, STATEFUL)]
+        self._names = ["+".join(t.name for t in lv) for lv in self.stack.levels]
+
+    def reset(self) -> None:
+        """Certify the next tick (call after the stack's own reset)."""
+        self.ticks = 0
+
+    def _pack(self, m: Measurement) -> None:
+        np.copyto(self._q, m.q)
+        np.copyto(self._qd, m.qd)
+        p = self._p
+        for t, part, ps, _, _ in self._tasks:
+            part.pack(t, self.robot, m, p[ps])
+
+    def compiled_rows(self, m: Measurement) -> Hierarchy | None:
+        """The compiled rows for the tasks' current state (no state update); ``None`` if a row
+        is not finite."""
+        self._pack(m)
+        self.compiled.call(self._plan)
+        A_out, b_out, act_out, phi_out = self._outs
+        if not np.isfinite(A_out.sum() + b_out.sum()):
+            return None
+        A = A_out.reshape(self.rows, self.columns).copy()  # the recorder keeps hierarchies
+        b, act, phi = b_out.copy(), act_out.copy(), phi_out.copy()
+        tasks = []
+        for t, part, _, rs, fs in self._tasks:
+            sw = act[rs] if part.act is not None else None
+            tasks.append(Task(A[rs], b[rs], t.name, switching=sw))
+            if fs is not None and part.unpack is not None:
+                part.unpack(t, phi[fs])
+        levels, i = [], 0
+        for lv, name in zip(self.stack.levels, self._names, strict=True):
+            levels.append(Level(tasks[i : i + len(lv)], name=name))
+            i += len(lv)
+        return Hierarchy(levels)
+
+    def python_rows(self, m: Measurement) -> Hierarchy:
+        """The Python rows, as ``Stack.hierarchy``, except that the stateful tasks, advanced
+        already this tick, give the rows of their state (``rows_from_state``)."""
+        levels = []
+        for lv, name in zip(self.stack.levels, self._names, strict=True):
+            tasks = []
+            for t in lv:
+                task = (
+                    t.rows_from_state(self.robot, m)  # type: ignore[attr-defined]
+                    if isinstance(t, STATEFUL)
+                    else t.compute(self.robot, m)
+                )
+                tasks.append(
+                    task if self.stack.joints is None else self.stack._driven(task, self.robot)
+                )
+            levels.append(Level(tasks, name=name))
+        return Hierarchy(levels)
+
+    def hierarchy(self, robot: Robot, m: Measurement) -> Hierarchy:
+        """This tick's hierarchy, as ``stack.hierarchy(robot, m)`` (module docstring)."""
+        if robot is not self.robot:
+            raise InputValueError(f"CompiledStack: built for {self.robot!r}, called with {robot!r}")
+        if m.q.shape != self._q.shape or m.qd.shape != self._qd.shape:
+            raise ShapeError("measurement q, qd", f"({self.robot.n},)", m.q.shape)
+        check = self.ticks % self.check_every == 0
+        self.ticks += 1
+        for t in self._stateful:
+            t.advance(m)  # type: ignore[attr-defined]
+        h = self.compiled_rows(m)
+        if h is not None and not check:
+            self.last_compiled = True
+            return h
+        # the Python rows last: the switching tasks keep the phi their compute wrote
+        ref = self.python_rows(m)
+        if h is None:
+            why = "a compiled row is not finite"
+        else:
+            self.checks += 1
+            self.last_disagreement = rows_disagreement(h, ref)
+            if self.last_disagreement <= RTOL:
+                self.last_compiled = True
+                return h
+            self.failed_checks += 1
+            why = f"compiled rows differ from the Python rows by {self.last_disagreement:.3g}"
+        self.failures += 1
+        self.last_compiled = False
+        log.warning(
+            "%s (relative tolerance %.0e) at t=%.4f: the Python rows answer (%d failures, "
+            "%d of %d checks failed)",
+            why, RTOL, m.t, self.failures, self.failed_checks, self.checks,
+        )  # fmt: skip
+        return ref
+
+    def __repr__(self) -> str:
+        return (
+            f"CompiledStack({self.library.name}, rows={self.rows}, check_every={self.check_every})"
+        )
