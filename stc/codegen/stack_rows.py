@@ -86,19 +86,15 @@ def log3_sx(R: ca.SX) -> ca.SX:
     return ca.if_else(theta > np.pi - 1e-2, near_pi, regular)
 
 
-def _six(v) -> np.ndarray:
-    return np.broadcast_to(np.asarray(v, dtype=float), (6,))
-
-
 def frame_rows(task: FrameTask, kin: Kinematics) -> TaskRows:
     """:meth:`FrameTask.compute` (000 eq. (29)-(30)) and :meth:`FrameTask.velocity_rows` (003
-    eq. (3), (18)); ``p = [p_ref(3), R_ref(9, column-major), v_ref(6), a_ref(6), kp(6), kd(6)]``."""
-    p = ca.SX.sym(f"p_{task.name}", 36)
+    eq. (3), (18)); ``p = [T_ref(16, row-major), v_ref(6), a_ref(6), kp(6), kd(6)]``."""
+    p = ca.SX.sym(f"p_{task.name}", 40)
     T, Jw, Jl, drift = kin.frame(task.frame)
     R = T[:3, :3]
-    R_ref = ca.reshape(p[3:12], 3, 3)
-    e = ca.vertcat(p[0:3] - T[:3, 3], log3_sx(ca.mtimes(R_ref, R.T)))
-    v_ref, a_ref, kp, kd = p[12:18], p[18:24], p[24:30], p[30:36]
+    T_ref = ca.reshape(p[0:16], 4, 4).T
+    e = ca.vertcat(T_ref[:3, 3] - T[:3, 3], log3_sx(ca.mtimes(T_ref[:3, :3], R.T)))
+    v_ref, a_ref, kp, kd = p[16:22], p[22:28], p[28:34], p[34:40]
     if task.form == "velocity":
         r = v_ref + kp * e  # 003 eq. (18)
     else:
@@ -114,10 +110,9 @@ def frame_rows(task: FrameTask, kin: Kinematics) -> TaskRows:
         assert isinstance(t, FrameTask)
         if t.target is None:
             raise StateError(f"task {t.name!r}: no target; call set_target(pose) first")
-        out[0:3] = t.target[:3, 3]
-        out[3:12] = t.target[:3, :3].ravel(order="F")
-        out[12:18], out[18:24] = t.v_ref, t.a_ref
-        out[24:30], out[30:36] = _six(t.kp), _six(t.kd)
+        out[0:16] = t.target.reshape(16)  # row-major, as the graph reads it
+        out[16:22], out[22:28] = t.v_ref, t.a_ref
+        out[28:34], out[34:40] = t.kp, t.kd  # a scalar gain broadcasts
 
     return TaskRows(A[rows, :], b[rows], None, None, p, pack)
 

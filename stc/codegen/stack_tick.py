@@ -26,6 +26,7 @@ from __future__ import annotations
 
 import hashlib
 import logging
+import math
 
 import casadi as ca
 import numpy as np
@@ -33,7 +34,7 @@ import numpy as np
 from stc.codegen.compile import CompiledFunction, compile_library, generate_source
 from stc.codegen.stack_rows import STATEFUL, Kinematics, TaskRows, task_rows
 from stc.errors import InputValueError, ShapeError
-from stc.hierarchy import Hierarchy, Level, Task
+from stc.hierarchy import _NO_ROWS, Hierarchy, Level, Task
 from stc.measurement import Measurement
 from stc.robot import Robot
 from stc.tasks import Stack
@@ -45,9 +46,10 @@ log = logging.getLogger(__name__)
 RTOL = 1e-9
 
 
-def build_stack_function(stack: Stack, robot: Robot) -> tuple[ca.Function, list[TaskRows]]:
-    """The SX function of the stack's rows (module docstring) and each task's :class:`TaskRows`
-    (in ``stack.tasks`` order). Raises ``NotCompilable`` for a task no compiler takes."""
+def build_stack_function(stack: Stack, robot: Robot) -> tuple[ca.Function, list[TaskRows], int]:
+    """The SX function of the stack's rows (module docstring), each task's :class:`TaskRows`
+    (in ``stack.tasks`` order) and the columns of ``A`` (the driven joints). Raises
+    ``NotCompilable`` for a task no compiler takes."""
     q, qd = ca.SX.sym("q", robot.n), ca.SX.sym("qd", robot.n)
     kin = Kinematics(robot, q, qd)
     parts = [task_rows(t, kin) for t in stack.tasks]
@@ -62,16 +64,33 @@ def build_stack_function(stack: Stack, robot: Robot) -> tuple[ca.Function, list[
     phi = ca.vertcat(*phis) if phis else ca.SX.zeros(1)
     params = ca.vertcat(*[p.p for p in parts])
     key = hashlib.sha256(repr((robot.name, robot.n, repr(stack))).encode()).hexdigest()[:10]
-    fn = ca.Function(
-        f"stc_stack_{key}",
-        [q, qd, params],
-        # dense outputs (a structural zero is still written); A.T column-major: A row-major
-        [ca.densify(x) for x in (ca.reshape(A.T, -1, 1), b, act, phi)],
-        ["q", "qd", "p"],
-        ["A", "b", "act", "phi"],
-        {"cse": True},
-    )
-    return fn, parts
+    A_flat = ca.densify(ca.reshape(A.T, -1, 1))  # A.T column-major: A row-major
+    total = ca.sum1(A_flat) + ca.sum1(ca.densify(b))  # NaN or inf if any row is not finite
+    out = ca.vertcat(A_flat, ca.densify(b), ca.densify(act), ca.densify(phi), total)
+    fn = ca.Function(f"stc_stack_{key}", [q, qd, params], [out], ["q", "qd", "p"], ["out"],
+                     {"cse": True})  # fmt: skip
+    return fn, parts, A.size2()
+
+
+# The compiled rows' Task, Level and Hierarchy are built without their constructors' checks:
+# the shapes are fixed by the graph (checked when it is built, and by every certificate), the
+# rows' finiteness is checked at every call, and the activations are the graph's 0.0 or 1.0.
+def _task(A: np.ndarray, b: np.ndarray, name: str, switching) -> Task:
+    t = Task.__new__(Task)
+    t.A, t.b, t.name, t.switching = A, b, name, switching
+    return t
+
+
+def _level(tasks: list[Task], name: str) -> Level:
+    lv = Level.__new__(Level)
+    lv.tasks, lv.name = tasks, name
+    return lv
+
+
+def _hierarchy(levels: list[Level], no_switching) -> Hierarchy:
+    h = Hierarchy.__new__(Hierarchy)
+    h.levels, h._no_switching = levels, no_switching
+    return h
 
 
 def _relative(x: np.ndarray, ref: np.ndarray) -> float:
@@ -118,13 +137,13 @@ class CompiledStack:
         if isinstance(check_every, bool) or not isinstance(check_every, int) or check_every < 1:
             raise InputValueError(f"check_every: expected an int >= 1, got {check_every!r}")
         self.stack, self.robot, self.check_every = stack, robot, check_every
-        fn, self.parts = build_stack_function(stack, robot)
+        fn, self.parts, self._columns = build_stack_function(stack, robot)
         self.function = fn
         self.library = compile_library(generate_source(fn), fn.name(), cache_dir)
         self.compiled = CompiledFunction(self.library, fn)
         self._q, self._qd, self._p = (np.zeros(fn.nnz_in(i)) for i in range(3))
-        self._outs = [np.zeros(fn.nnz_out(i)) for i in range(4)]
-        self._plan = self.compiled.plan([self._q, self._qd, self._p], self._outs)
+        self._out = np.zeros(fn.nnz_out(0))
+        self._plan = self.compiled.plan([self._q, self._qd, self._p], [self._out])
         self._layout(fn)
         self.ticks = self.checks = self.failed_checks = self.failures = 0
         self.last_compiled = False
@@ -143,9 +162,13 @@ class CompiledStack:
                 f0 += part.phi.numel()
             self._tasks.append((t, part, slice(p0, p0 + k), slice(r0, r0 + m), fs))
             p0, r0 = p0 + k, r0 + m
-        self.rows = r0
-        self.columns = fn.nnz_out(0) // max(r0, 1)
+        self.rows, self.columns = r0, self._columns
+        na = r0 * self.columns
+        self._cuts = (na, na + r0, na + 2 * r0, na + 2 * r0 + max(f0, 1))  # A | b | act | phi | sum
         self._stateful = [t for t in tasks if isinstance(t, STATEFUL)]
+        self._views = [self._p[ps] for _, _, ps, _, _ in self._tasks]  # bound once
+        switching = any(part.act is not None for part in self.parts)
+        self._no_switching = None if switching else (_NO_ROWS,) * len(self.stack.levels)
         self._names = ["+".join(t.name for t in lv) for lv in self.stack.levels]
 
     def reset(self) -> None:
@@ -155,31 +178,32 @@ class CompiledStack:
     def _pack(self, m: Measurement) -> None:
         np.copyto(self._q, m.q)
         np.copyto(self._qd, m.qd)
-        p = self._p
-        for t, part, ps, _, _ in self._tasks:
-            part.pack(t, self.robot, m, p[ps])
+        robot = self.robot
+        for (t, part, _, _, _), view in zip(self._tasks, self._views, strict=True):
+            part.pack(t, robot, m, view)
 
     def compiled_rows(self, m: Measurement) -> Hierarchy | None:
         """The compiled rows for the tasks' current state (no state update); ``None`` if a row
         is not finite."""
         self._pack(m)
         self.compiled.call(self._plan)
-        A_out, b_out, act_out, phi_out = self._outs
-        if not np.isfinite(A_out.sum() + b_out.sum()):
+        if not math.isfinite(self._out[-1]):
             return None
-        A = A_out.reshape(self.rows, self.columns).copy()  # the recorder keeps hierarchies
-        b, act, phi = b_out.copy(), act_out.copy(), phi_out.copy()
+        out = self._out.copy()  # one copy: the recorder keeps hierarchies
+        na, nb, nc, nd = self._cuts
+        A = out[:na].reshape(self.rows, self.columns)
+        b, act, phi = out[na:nb], out[nb:nc], out[nc:nd]
         tasks = []
         for t, part, _, rs, fs in self._tasks:
             sw = act[rs] if part.act is not None else None
-            tasks.append(Task(A[rs], b[rs], t.name, switching=sw))
+            tasks.append(_task(A[rs], b[rs], t.name, sw))
             if fs is not None and part.unpack is not None:
                 part.unpack(t, phi[fs])
         levels, i = [], 0
         for lv, name in zip(self.stack.levels, self._names, strict=True):
-            levels.append(Level(tasks[i : i + len(lv)], name=name))
+            levels.append(_level(tasks[i : i + len(lv)], name))
             i += len(lv)
-        return Hierarchy(levels)
+        return _hierarchy(levels, self._no_switching)
 
     def python_rows(self, m: Measurement) -> Hierarchy:
         """The Python rows, as ``Stack.hierarchy``, except that the stateful tasks, advanced
