@@ -1,0 +1,169 @@
+"""stc.codegen.stack_tick: the compiled rows of a stc.tasks stack against the Python rows (1e-9
+relative, activations exactly) for every compiled task type, mask, reference and form, on a
+robot of placements (Panda) and a DH robot (Sawyer); the run-time certificate (a stale graph is
+caught, counted, and the Python rows answer); typed errors; the stack controller's option."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+from stc.codegen.stack_rows import log3_sx
+from stc.codegen.stack_tick import RTOL, CompiledStack, rows_disagreement
+from stc.errors import ConfigError, InputValueError, NotCompilable
+from stc.gains import GainParams, SwitchingGain
+from stc.measurement import Measurement
+from stc.robots import get_robot
+from stc.tasks import (
+    ForceTask,
+    FrameTask,
+    JointLimitTask,
+    JointSpeedLimitTask,
+    PlaneTask,
+    PostureTask,
+    Stack,
+)
+
+
+@pytest.fixture(scope="module", params=["panda", "sawyer"])
+def robot(request):
+    return get_robot(request.param)
+
+
+def _measurements(robot, count, seed=0):
+    """States near the limits too (so that limit and speed rows switch on) and random wrenches."""
+    rng = np.random.default_rng(seed)
+    out = []
+    for k in range(count):
+        q = robot.random_configuration(rng, margin=0.0 if k % 2 else 0.2)
+        qd = rng.uniform(-1.5, 1.5, robot.n)
+        w = rng.uniform(-20.0, 20.0, 6)
+        out.append(Measurement(0.02 * k, q, qd, wrench=w))
+    return out
+
+
+def _acceleration_stack(robot):
+    law = SwitchingGain(GainParams(law="m5", W=[0.01, 1.0, 1.0]), 0.02, rows=3)
+    fsg = SwitchingGain(GainParams(law="fsg", u_plus=0.5, W=[0.2]), 0.02, rows=1)
+    return Stack(
+        [
+            [JointLimitTask(margin=0.3, gain=2.0, K=0.4), JointSpeedLimitTask(gain=1.5, scale=0.5)],
+            [ForceTask((2, 3, 4), [-15.0, 0.0, 0.0], law, Kc=0.15)],
+            [FrameTask("tool", kp=10.0, kd=6.0, name="world")],
+            [
+                FrameTask(
+                    "tool",
+                    kp=[1, 2, 3, 4, 5, 6],
+                    kd=3.0,
+                    reference="local",
+                    name="local",
+                    mask="position",
+                ),  # fmt: skip
+                FrameTask("tool", kp=4.0, kd=2.0, mask=[1, 0, 1, 1, 0, 1], name="masked"),
+                ForceTask((2,), -5.0, fsg, Kc=0.1, name="fz"),
+            ],
+            [FrameTask("tool", kp=2.0, kd=1.0, mask="orientation", reference="local", name="ori")],
+            [PostureTask(kp=1.0, kd=np.linspace(1.0, 2.0, robot.n))],
+        ]
+    )
+
+
+def _velocity_stack(robot):
+    return Stack(
+        [
+            [JointLimitTask(margin=0.3, K=0.4, form="velocity"),
+             JointSpeedLimitTask(scale=0.5, form="velocity", activation="always")],
+            [JointSpeedLimitTask(limit=0.4, form="velocity", name="slow")],
+            [FrameTask("tool", kp=3.0, form="velocity", name="world")],
+            [FrameTask("tool", kp=2.0, reference="local", mask="orientation", form="velocity",
+                       name="local")],
+        ]
+    )  # fmt: skip
+
+
+def _targets(stack, robot, rng):
+    for t in stack.tasks:
+        if isinstance(t, FrameTask):
+            q = robot.random_configuration(rng, margin=0.3)
+            t.set_target(robot.frame_pose(q, "tool"), rng.normal(size=6), rng.normal(size=6))
+
+
+@pytest.mark.parametrize("make", [_acceleration_stack, _velocity_stack])
+def test_compiled_rows_equal_the_python_rows(robot, make, tmp_path):
+    stack, twin = make(robot), make(robot)  # the twin runs the Python tick on its own state
+    cs = CompiledStack(stack, robot, check_every=10**6, cache_dir=tmp_path)
+    active = 0
+    for k, m in enumerate(_measurements(robot, 12)):
+        _targets(stack, robot, np.random.default_rng(k))
+        _targets(twin, robot, np.random.default_rng(k))
+        for t in stack.tasks:
+            if isinstance(t, ForceTask):
+                t.advance(m)  # the state update the compiled tick leaves to Python
+        h = cs.compiled_rows(m)
+        assert h is not None
+        ref = twin.hierarchy(robot, m)
+        assert rows_disagreement(h, ref) <= RTOL, k
+        for lv in h.levels:
+            for t in lv.tasks:
+                if t.switching is not None:
+                    active += int(t.switching.sum())
+        for a, b in zip(stack.tasks, twin.tasks, strict=True):
+            if hasattr(b, "phi"):  # what the controller logs
+                np.testing.assert_allclose(a.phi, b.phi, rtol=1e-12, atol=1e-12)
+    assert active > 0  # the switching rows were exercised, not only their zeros
+
+
+def test_certificate_every_tick_and_a_stale_graph_caught(tmp_path, caplog):
+    robot = get_robot("panda")
+    stack = _acceleration_stack(robot)
+    _targets(stack, robot, np.random.default_rng(0))
+    cs = CompiledStack(stack, robot, check_every=1, cache_dir=tmp_path)
+    ms = _measurements(robot, 6)
+    for m in ms[:3]:
+        cs.hierarchy(robot, m)
+    assert (cs.checks, cs.failed_checks, cs.failures) == (3, 0, 0)
+    assert cs.last_compiled and cs.last_disagreement <= RTOL
+    stack["world"].kp = np.full(6, 11.0)  # a gain changed: an input, the graph follows
+    cs.hierarchy(robot, ms[3])
+    assert cs.failures == 0
+    stack["world"].frame = "panda_link4"  # a frame baked into the graph: the graph is stale
+    h = cs.hierarchy(robot, ms[4])
+    assert (cs.failed_checks, cs.failures) == (1, 1) and not cs.last_compiled
+    assert "the Python rows answer" in caplog.text
+    ref_A = robot.frame_jacobian(ms[4].q, "panda_link4", "world")
+    world = [t for lv in h.levels for t in lv.tasks if t.name == "world"][0]
+    np.testing.assert_array_equal(world.A, ref_A)  # the Python rows answered
+
+
+def test_an_unknown_task_is_a_typed_error_naming_it(tmp_path):
+    robot = get_robot("panda")
+    planes = PlaneTask([[0.0, 0.0, 1.0]], [0.5], K=0.2, u_plus=1.0, name="table")
+    stack = Stack([[planes], [PostureTask(1.0, 1.0)]])
+    with pytest.raises(NotCompilable, match="'table' \\(PlaneTask\\)"):
+        CompiledStack(stack, robot, cache_dir=tmp_path)
+    with pytest.raises(InputValueError, match="check_every"):
+        CompiledStack(Stack([[PostureTask(1.0, 1.0)]]), robot, check_every=0, cache_dir=tmp_path)
+
+
+@pytest.mark.parametrize("angle", [0.0, 1e-7, 1e-3, 0.5, 2.0, np.pi - 0.02, np.pi - 1e-3])
+def test_log3_as_pinocchio(angle):
+    import casadi as ca
+
+    rng = np.random.default_rng(3)
+    axis = rng.normal(size=3)
+    axis /= np.linalg.norm(axis)
+    R = pin.exp3(angle * axis)
+    X = ca.SX.sym("R", 3, 3)
+    f = ca.Function("log3", [X], [log3_sx(X)])
+    np.testing.assert_allclose(f(R).full().ravel(), pin.log3(R), rtol=1e-9, atol=1e-12)
+
+
+def test_stack_controller_option(tmp_path):
+    from stc.controllers.stack import StackParams
+
+    assert StackParams(compiled=True, check_every=5).compiled
+    with pytest.raises(ConfigError, match="controller.compiled"):
+        StackParams(compiled="yes")
+    with pytest.raises(ConfigError, match="controller.check_every"):
+        StackParams(check_every=0)
