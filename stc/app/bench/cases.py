@@ -80,6 +80,7 @@ def summarize(runs: list[np.ndarray]) -> dict:
         "spread": float((max(medians) - min(medians)) / med) if med > 0 else 0.0,
         # the quietest repeat's median: what the code costs when the shared machine lets it
         "best_repeat_us": float(min(medians)),
+        "max_us": float(np.max(allv)),  # the worst call
     }
 
 

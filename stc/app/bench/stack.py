@@ -9,7 +9,11 @@ Everything in one process, interleaved where ratios are the figures:
 - *tick*: the whole ``controller.step`` (targets, rows, solve, integration) in the config's
   closed loop, per resolver (:func:`stc.app.bench.ticks.config_tick`);
 - *peers*: where the stack is one pink and mink can express (FrameTasks and a PostureTask
-  only), their ``solve_ik`` on the same robot with the same frames; otherwise the reason.
+  only), their ``solve_ik`` on the same robot with the same frames; otherwise the reason;
+- *whole ticks* (``ticks``, ``tick_ratios``): stc's stack tick (targets, rows, solve) with
+  pinv and cascade:daqp-c, with Python rows and with compiled rows, and pink's and mink's whole
+  tick (``update`` + ``solve_ik``) on the same recorded states and targets, interleaved;
+  median, p99 and worst call of each and ``pink tick / stc tick`` (:mod:`.peer_ticks`).
 """
 
 from __future__ import annotations
@@ -24,6 +28,7 @@ from solvers import make_resolver
 from solvers.draws import relative_disagreement
 from solvers.registry import compiled_cascades
 from stc.app.bench.cases import label, machine, resolver_specs, timed_interleaved
+from stc.app.bench.peer_ticks import Capture, frame_targets, peer_ticks, stc_ticks, tick_ratios
 from stc.app.bench.peers import ik_peers
 from stc.app.bench.ticks import config_tick
 from stc.app.build import build_closed_loop, preflight
@@ -58,8 +63,37 @@ def peer_expressible(controller) -> tuple[bool, str]:
 
 def _record(cfg: Config, ticks: int):
     plant, controller, recorder, safety = build_closed_loop(cfg, cfg.resolver, record=True)
-    run_loop(plant, controller, ticks * plant.config.Ts, safety=safety)
-    return plant.robot, controller, [(h, s) for h, s in recorder.ticks if s.found]
+    capture = Capture(controller)
+    run_loop(plant, capture, ticks * plant.config.Ts, safety=safety)
+    recorded = [(h, s) for h, s in recorder.ticks if s.found]
+    return plant.robot, controller, recorded, capture.measurements
+
+
+def _whole_ticks(cfg: Config, robot, controller, ms, repeats: int, peers_ok: bool) -> dict:
+    """stc's stack tick (Python and compiled rows, pinv and cascade:daqp-c) and, where the stack
+    is theirs, pink's and mink's, interleaved on the recorded states (stc.app.bench.peer_ticks)."""
+    fns: dict[str, Callable[[int], object]] = {}
+    metas: dict[str, dict] = {}
+    check_every = getattr(controller.params, "check_every", 100)
+    for meta, fn in stc_ticks(cfg, robot, ms, check_every):
+        fns[meta["name"]], metas[meta["name"]] = fn, meta
+    stc_keys = [k for k in fns if "tick" in k]
+    if peers_ok:
+        frame = next(t.frame for t in controller.stack.tasks if isinstance(t, FrameTask))
+        targets = frame_targets(cfg, robot, ms)
+        for meta, fn in peer_ticks(robot, frame, ms, targets, float(cfg.plant["Ts"])):
+            fns[meta["name"]], metas[meta["name"]] = fn, meta
+    stats = timed_interleaved(fns, len(ms), repeats, warmup=20)
+    ticks = [{**metas[k], **stats[k]} for k in fns]
+    _say(f"  {'whole tick':36s} {'median':>9s} {'p99':>9s} {'worst':>9s} {'p99/med':>8s} (us)")
+    for e in ticks:
+        _say(f"  {e['name']:36s} {e['median_us']:9.1f} {e['p99_us']:9.1f} {e['max_us']:9.1f} "
+             f"{e['p99_us'] / e['median_us']:8.2f}")  # fmt: skip
+    ratios = tick_ratios(stats, stc_keys)
+    for peer, per in ratios.items():
+        for k, r in per.items():
+            _say(f"  {peer} / {k:30s} x{r['median']:.1f} (best repeats x{r['best_repeat']:.1f})")
+    return {"ticks": ticks, "tick_ratios": ratios}
 
 
 def run_stack_bench(cfg: Config, out: Path, quick: bool) -> dict:
@@ -68,7 +102,7 @@ def run_stack_bench(cfg: Config, out: Path, quick: bool) -> dict:
     preflight(cfg)
     ticks, repeats = TICKS[quick], 3 if quick else 5
     _say(f"stc bench --config ({cfg.scenario.name}/{cfg.scenario.controller}): recording ...")
-    robot, controller, recorded = _record(cfg, ticks)
+    robot, controller, recorded, measurements = _record(cfg, ticks)
     hs = [h for h, _ in recorded]
     count = len(hs)
     fns: dict[str, Callable[[int], object]] = {}
@@ -102,6 +136,7 @@ def run_stack_bench(cfg: Config, out: Path, quick: bool) -> dict:
         (peers if key in peer_keys else cases).append(entry)
         _say(f"  {'peer' if key in peer_keys else 'solve':9s} {key:36s} "
              f"{entry['median_us']:9.1f} us")  # fmt: skip
+    whole = _whole_ticks(cfg, robot, controller, measurements, repeats, ok)
     rcfgs = [ResolverConfig(rtol=cfg.resolver.rtol)]
     backends = ["daqp"] + compiled_cascades()
     rcfgs += [ResolverConfig(method="cascade", backend=b, rtol=cfg.resolver.rtol) for b in backends]
@@ -124,6 +159,7 @@ def run_stack_bench(cfg: Config, out: Path, quick: bool) -> dict:
         "cases": cases,
         "peers": peers,
         "peers_skipped": why,
+        **whole,
         "wall_s": time.time() - t0,
     }
     write_json_atomic(out / "bench.json", data)
