@@ -111,6 +111,15 @@ def test_bench_config_times_the_stack_and_the_peers(tmp_path):
     assert all(c["max_rel_vs_recorded"] < 1e-9 for c in solves.values())
     assert {"pinv", "cascade:daqp"} <= set(ticks)
     assert all(c["median_us"] > 0 and c["ticks"] == 100 for c in ticks.values())
+    # whole ticks: stc's with Python and compiled rows (the compiled rows equal to the Python
+    # ones on every recorded tick), and the peers'; no timing asserted
+    whole = {t["name"]: t for t in data["ticks"]}
+    stc = {f"stc {c}tick {r}" for c in ("", "compiled ") for r in ("pinv", "cascade:daqp-c")}
+    assert stc | {"stc set_targets"} <= set(whole)
+    assert all({"median_us", "p99_us", "max_us"} <= set(t) for t in whole.values())
+    rows = data["compiled_rows"]
+    assert rows["checks"] == 100 and rows["failures"] == 0 and rows["max_rel_vs_python"] < 1e-9
+    assert saved["compiled_rows"] == rows
     peers = {p["name"] for p in data["peers"]}
     try:
         import mink  # noqa: F401
@@ -118,6 +127,9 @@ def test_bench_config_times_the_stack_and_the_peers(tmp_path):
     except ImportError:
         return
     assert peers == {"pink.solve_ik", "mink.solve_ik"} and data["peers_skipped"] == ""
+    assert {"pink tick", "mink tick"} <= set(whole)
+    assert set(data["tick_ratios"]["pink tick"]) == stc
+    assert all(r["median"] > 0 for r in data["tick_ratios"]["pink tick"].values())
 
 
 def test_bench_config_names_why_a_stack_has_no_peers(tmp_path):

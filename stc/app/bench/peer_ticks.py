@@ -122,6 +122,20 @@ def stc_ticks(
     return out
 
 
+def certify_rows(cfg, robot: Robot, ms: list[Measurement]) -> dict:
+    """The compiled rows against the Python rows on every recorded sample (a stack of its own,
+    certified at every tick): the largest relative disagreement, the checks and the failures."""
+    conf = build_stack(cfg.stack, robot, float(cfg.plant["Ts"]))
+    conf.reset(robot, ms[0].q)
+    cs = CompiledStack(conf.stack, robot, check_every=1)
+    worst = 0.0
+    for m in ms:
+        conf.set_targets(m.t - ms[0].t)
+        cs.hierarchy(robot, m)
+        worst = max(worst, cs.last_disagreement)
+    return {"max_rel_vs_python": worst, "checks": cs.checks, "failures": cs.failures}
+
+
 def frame_targets(cfg, robot: Robot, ms: list[Measurement]) -> list[np.ndarray]:
     """The first FrameTask's target pose at every sample (its trajectory at ``t - t0``)."""
     conf = build_stack(cfg.stack, robot, float(cfg.plant["Ts"]))

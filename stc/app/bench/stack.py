@@ -28,7 +28,14 @@ from solvers import make_resolver
 from solvers.draws import relative_disagreement
 from solvers.registry import compiled_cascades
 from stc.app.bench.cases import label, machine, resolver_specs, timed_interleaved
-from stc.app.bench.peer_ticks import Capture, frame_targets, peer_ticks, stc_ticks, tick_ratios
+from stc.app.bench.peer_ticks import (
+    Capture,
+    certify_rows,
+    frame_targets,
+    peer_ticks,
+    stc_ticks,
+    tick_ratios,
+)
 from stc.app.bench.peers import ik_peers
 from stc.app.bench.ticks import config_tick
 from stc.app.build import build_closed_loop, preflight
@@ -74,6 +81,10 @@ def _whole_ticks(cfg: Config, robot, controller, ms, repeats: int, peers_ok: boo
     is theirs, pink's and mink's, interleaved on the recorded states (stc.app.bench.peer_ticks)."""
     fns: dict[str, Callable[[int], object]] = {}
     metas: dict[str, dict] = {}
+    certificate = certify_rows(cfg, robot, ms)
+    rel, fails = certificate["max_rel_vs_python"], certificate["failures"]
+    _say(f"  compiled rows vs Python rows on {certificate['checks']} ticks: {rel:.2g} relative, "
+         f"{fails} failures")  # fmt: skip
     check_every = getattr(controller.params, "check_every", 100)
     for meta, fn in stc_ticks(cfg, robot, ms, check_every):
         fns[meta["name"]], metas[meta["name"]] = fn, meta
@@ -93,7 +104,7 @@ def _whole_ticks(cfg: Config, robot, controller, ms, repeats: int, peers_ok: boo
     for peer, per in ratios.items():
         for k, r in per.items():
             _say(f"  {peer} / {k:30s} x{r['median']:.1f} (best repeats x{r['best_repeat']:.1f})")
-    return {"ticks": ticks, "tick_ratios": ratios}
+    return {"ticks": ticks, "tick_ratios": ratios, "compiled_rows": certificate}
 
 
 def run_stack_bench(cfg: Config, out: Path, quick: bool) -> dict:
