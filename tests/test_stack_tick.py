@@ -167,3 +167,31 @@ def test_stack_controller_option(tmp_path):
         StackParams(compiled="yes")
     with pytest.raises(ConfigError, match="controller.check_every"):
         StackParams(check_every=0)
+
+
+def test_the_stack_controller_runs_the_compiled_rows_in_closed_loop(tmp_path):
+    """The Panda stack of examples/configs (force, frame, posture) with and without compiled
+    rows, certified every tick: no failure, and the same trajectory."""
+    from pathlib import Path
+
+    from sim.loop import run_loop
+    from stc.app.build import build_closed_loop
+    from stc.config import load_config
+    from stc.errors import MissingExtra
+
+    path = Path(__file__).resolve().parent.parent / "examples" / "configs" / "stack_panda.toml"
+    finals = []
+    for compiled in (False, True):
+        sets = [f"controller.compiled={str(compiled).lower()}", "controller.check_every=1"]
+        try:
+            cfg = load_config(path, sets)
+            plant, controller, _, safety = build_closed_loop(cfg, cfg.resolver)
+        except MissingExtra:
+            pytest.skip("example-robot-data missing")
+        run_loop(plant, controller, 1.0, safety=safety)
+        if compiled:
+            cs = controller.compiled
+            assert cs.checks == cs.ticks == 50 and cs.failures == 0
+            assert controller.info["compiled"] and controller.info["compiled_failures"] == 0
+        finals.append(plant.read().q.copy())
+    np.testing.assert_allclose(finals[1], finals[0], rtol=0, atol=1e-9)

@@ -39,7 +39,7 @@ class TaskRows:
 
     A: ca.SX
     b: ca.SX
-    act: ca.SX | None
+    act: ca.SX | ca.DM | None
     phi: ca.SX | None
     p: ca.SX
     pack: Pack
@@ -132,7 +132,7 @@ def posture_rows(task: PostureTask, kin: Kinematics) -> TaskRows:
 
 
 def _store_phi(t: TaskBase, phi: np.ndarray) -> None:
-    t.phi = phi  # type: ignore[attr-defined] - every switching task of stc.tasks has one
+    setattr(t, "phi", phi)  # noqa: B010 - every switching task of stc.tasks has one
 
 
 def _pos(phi: ca.SX) -> ca.SX:
@@ -219,8 +219,6 @@ COMPILERS: dict[type, Callable[[TaskBase, Kinematics], TaskRows]] = {
     JointSpeedLimitTask: joint_speed_limit_rows,  # type: ignore[dict-item]
     ForceTask: force_rows,  # type: ignore[dict-item]
 }
-#: tasks whose state the caller advances in Python before packing (``advance(m)``)
-STATEFUL = (ForceTask,)
 
 
 def task_rows(task: TaskBase, kin: Kinematics) -> TaskRows:

@@ -32,12 +32,12 @@ import casadi as ca
 import numpy as np
 
 from stc.codegen.compile import CompiledFunction, compile_library, generate_source
-from stc.codegen.stack_rows import STATEFUL, Kinematics, TaskRows, task_rows
+from stc.codegen.stack_rows import Kinematics, TaskRows, task_rows
 from stc.errors import InputValueError, ShapeError
 from stc.hierarchy import _NO_ROWS, Hierarchy, Level, Task
 from stc.measurement import Measurement
 from stc.robot import Robot
-from stc.tasks import Stack
+from stc.tasks import ForceTask, Stack
 from stc.tasks.base import TaskBase
 
 log = logging.getLogger(__name__)
@@ -112,8 +112,9 @@ def rows_disagreement(h: Hierarchy, ref: Hierarchy) -> float:
         for t, r in zip(lv.tasks, lr.tasks, strict=True):
             if (t.switching is None) != (r.switching is None):
                 return np.inf
-            if t.switching is not None and not np.array_equal(t.switching, r.switching):
-                return np.inf
+            if t.switching is not None and r.switching is not None:
+                if not np.array_equal(t.switching, r.switching):
+                    return np.inf
             worst = max(worst, _relative(t.A, r.A), _relative(t.b, r.b))
     return worst
 
@@ -165,7 +166,7 @@ class CompiledStack:
         self.rows, self.columns = r0, self._columns
         na = r0 * self.columns
         self._cuts = (na, na + r0, na + 2 * r0, na + 2 * r0 + max(f0, 1))  # A | b | act | phi | sum
-        self._stateful = [t for t in tasks if isinstance(t, STATEFUL)]
+        self._stateful = [t for t in tasks if isinstance(t, ForceTask)]
         self._views = [self._p[ps] for _, _, ps, _, _ in self._tasks]  # bound once
         switching = any(part.act is not None for part in self.parts)
         self._no_switching = None if switching else (_NO_ROWS,) * len(self.stack.levels)
@@ -213,8 +214,8 @@ class CompiledStack:
             tasks = []
             for t in lv:
                 task = (
-                    t.rows_from_state(self.robot, m)  # type: ignore[attr-defined]
-                    if isinstance(t, STATEFUL)
+                    t.rows_from_state(self.robot, m)
+                    if isinstance(t, ForceTask)
                     else t.compute(self.robot, m)
                 )
                 tasks.append(
@@ -232,7 +233,7 @@ class CompiledStack:
         check = self.ticks % self.check_every == 0
         self.ticks += 1
         for t in self._stateful:
-            t.advance(m)  # type: ignore[attr-defined]
+            t.advance(m)
         h = self.compiled_rows(m)
         if h is not None and not check:
             self.last_compiled = True

@@ -94,7 +94,7 @@ def stc_ticks(
     the trajectory and the checked ``FrameTask.set_target``), which the ticks leave out as the
     peers' ticks do (their targets are built before the timing too)."""
     Ts, rtol, t0 = float(cfg.plant["Ts"]), cfg.resolver.rtol, ms[0].t
-    out = []
+    out: list[tuple[dict, Tick]] = []
     for method, backend in (("pinv", None), ("cascade", "daqp-c")):
         for compiled in (False, True):
             conf = build_stack(cfg.stack, robot, Ts)
