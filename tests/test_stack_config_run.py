@@ -128,7 +128,7 @@ def test_bench_config_times_the_stack_and_the_peers(tmp_path):
         return
     assert peers == {"pink.solve_ik", "mink.solve_ik"} and data["peers_skipped"] == ""
     assert {"pink tick", "mink tick"} <= set(whole)
-    assert set(data["tick_ratios"]["pink tick"]) == stc
+    assert set(data["tick_ratios"]["pink tick"]) == stc | {"stc compiled tick pinv unchecked"}
     assert all(r["median"] > 0 for r in data["tick_ratios"]["pink tick"].values())
 
 

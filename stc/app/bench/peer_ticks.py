@@ -11,7 +11,9 @@ one whole tick on sample ``i``:
   every task (``Stack.hierarchy``: kinematics per task, through Pinocchio) and the solve;
 - ``stc compiled tick <resolver>``: the same with the rows from one compiled C call
   (:class:`stc.codegen.stack_tick.CompiledStack`, certified against the Python rows one tick in
-  ``check_every``, as the controller runs it: those ticks are in the figures).
+  ``check_every``, as the controller runs it: those ticks are in the figures; with 1% of the
+  calls they are what the p99 reads), and ``... unchecked``, certified at its first call only:
+  the hot path alone.
 
 Costs of the peers follow :mod:`stc.app.bench.peers` (position 1, orientation 0.5, posture 1e-3).
 The solutions differ (pink and mink solve a weighted least-squares velocity IK, stc a strict
@@ -31,7 +33,7 @@ from stc.codegen.stack_tick import CompiledStack
 from stc.measurement import Measurement
 from stc.robot import Robot
 from stc.stack_config import build_stack
-from stc.tasks import FrameTask
+from stc.tasks import FrameTask, Stack
 
 Tick = Callable[[int], object]
 
@@ -95,23 +97,29 @@ def stc_ticks(
     peers' ticks do (their targets are built before the timing too)."""
     Ts, rtol, t0 = float(cfg.plant["Ts"]), cfg.resolver.rtol, ms[0].t
     out: list[tuple[dict, Tick]] = []
-    for method, backend in (("pinv", None), ("cascade", "daqp-c")):
-        for compiled in (False, True):
-            conf = build_stack(cfg.stack, robot, Ts)
-            conf.reset(robot, ms[0].q)
-            targets = _targets_per_sample(conf, ms)
-            rows = CompiledStack(conf.stack, robot, check_every) if compiled else conf.stack
-            r = make_resolver(method, backend=backend, rtol=rtol)
-            key = f"{method}:{backend}" if backend else method
-            name = f"stc {'compiled ' if compiled else ''}tick {key}"
+    variants = [(m, b, c, check_every) for m, b in (("pinv", None), ("cascade", "daqp-c"))
+                for c in (False, True)]  # fmt: skip
+    variants.append(("pinv", None, True, 0))  # the hot path alone: no certificate tick
+    for method, backend, compiled, every in variants:
+        conf = build_stack(cfg.stack, robot, Ts)
+        conf.reset(robot, ms[0].q)
+        targets = _targets_per_sample(conf, ms)
+        rows: Stack | CompiledStack = conf.stack
+        if compiled:  # every 0: certified once, at the first tick only
+            rows = CompiledStack(conf.stack, robot, every or 10**12)
+        r = make_resolver(method, backend=backend, rtol=rtol)
+        key = f"{method}:{backend}" if backend else method
+        name = f"stc {'compiled ' if compiled else ''}tick {key}"
+        if compiled and not every:
+            name += " unchecked"
 
-            def tick(i: int, targets=targets, rows=rows, r=r) -> object:
-                _write_targets(targets[i])
-                return r.solve(rows.hierarchy(robot, ms[i]))
+        def tick(i: int, targets=targets, rows=rows, r=r) -> object:
+            _write_targets(targets[i])
+            return r.solve(rows.hierarchy(robot, ms[i]))
 
-            meta = {"name": name, "resolver": key, "compiled_rows": compiled, "n": robot.n,
-                    "check_every": check_every if compiled else None}  # fmt: skip
-            out.append((meta, tick))
+        meta = {"name": name, "resolver": key, "compiled_rows": compiled, "n": robot.n,
+                "check_every": (every or None) if compiled else None}  # fmt: skip
+        out.append((meta, tick))
     conf = build_stack(cfg.stack, robot, Ts)
     conf.reset(robot, ms[0].q)
 
