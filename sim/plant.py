@@ -23,6 +23,7 @@ from dataclasses import dataclass, field
 import mujoco
 import numpy as np
 
+from sim import plant_engine
 from sim.model import ArmSpec, ToolGeometry, arm_spec
 from sim.model_mjcf import mjcf_arm_spec
 from sim.scenes.base import Scene
@@ -61,6 +62,9 @@ class PlantConfig:
     # "build": the MuJoCo arm from the robot's DH table or Pinocchio model (sim.model);
     # "mjcf": the robot's own MJCF file as MuJoCo reads it (sim.model_mjcf)
     arm: str = "build"
+    # "c": servo as MuJoCo actuators, a tick's substeps without Python (sim.plant_engine);
+    # "python": the computed-torque servo and hooks in Python at every substep (the reference)
+    engine: str = "c"
 
     def validate(self) -> PlantConfig:
         positive = ("Ts", "timestep", "bandwidth_hz", "damping_ratio", "velocity_gain")
@@ -71,6 +75,8 @@ class PlantConfig:
             raise ConfigError("plant.Ts", f"must be a whole multiple of timestep, got {self.Ts!r}")
         if self.arm not in ("build", "mjcf"):
             raise ConfigError("plant.arm", f"must be 'build' or 'mjcf', got {self.arm!r}")
+        if self.engine not in ("c", "python"):
+            raise ConfigError("plant.engine", f"must be 'c' or 'python', got {self.engine!r}")
         if self.servo not in ("position", "velocity"):
             raise ConfigError(
                 "plant.servo", f"must be 'position' or 'velocity', got {self.servo!r}"
@@ -107,6 +113,9 @@ class Plant:
         build = mjcf_arm_spec if self.config.arm == "mjcf" else arm_spec
         self.arm: ArmSpec = build(self.robot, self.config.tool, self.config.timestep)
         scene.build(self.arm)
+        self._c = self.config.engine == "c"
+        if self._c:
+            plant_engine.prepare_spec(self.arm)
         self.model = self.arm.compile()
         self.data = mujoco.MjData(self.model)
         self.n = self.robot.n
@@ -119,6 +128,11 @@ class Plant:
         self._tool_body = mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_BODY, self.arm.tool_body)
         self.substeps = round(self.config.Ts / self.config.timestep)
         self._M = np.zeros((m.nv, m.nv))
+        if self._c:
+            self._servo_c = plant_engine.ActuatorServo(m, self.data, self.arm, self.n)
+            self._runner = plant_engine.SubstepRunner(
+                m, self.data, self.substeps, last_only=self.config.ft_filter_hz == 0
+            )
         scene.bind(self.model, self.data)
         self.reset(self.robot.q_home)
 
@@ -142,7 +156,12 @@ class Plant:
         self._q_ref = q0.copy()
         self._qd_ref = np.zeros(self.n)
         self._mode = self.config.servo
-        self._servo(0.0, 0.0)  # hold still: the first F/T sample must not see a falling arm
+        if self._c:
+            self._servo_c.set_reference(self._q_ref, self._qd_ref, self._mode)
+            mujoco.mj_forward(self.model, self.data)  # M and Coriolis at q0 for the gains
+            self._servo_c.set_gains(self._mode, 0.0, 0.0, self._q_ref, self._qd_ref, 1.0)
+        else:
+            self._servo(0.0, 0.0)  # hold still: the first F/T sample must not see a falling arm
         mujoco.mj_forward(self.model, self.data)  # without it the first F/T sample is 0
         self._wrench = self._raw_wrench()  # the filter starts at the present value
         return self.read()
@@ -176,6 +195,8 @@ class Plant:
             ff = np.zeros(self.n) if command.qd_ff is None else command.qd_ff
             self._qd_ref = ff.copy()
             self._q_ref = command.value - self.config.Ts * ff
+        if self._c:
+            self._servo_c.set_reference(self._q_ref, self._qd_ref, self._mode)
 
     def step(self) -> None:
         """Advance one control period (``substeps`` physics steps) under the held command."""
@@ -183,6 +204,9 @@ class Plant:
         w = 2.0 * math.pi * cfg.bandwidth_hz
         kp, kv = w * w, 2.0 * cfg.damping_ratio * w
         alpha = 1.0 - math.exp(-2.0 * math.pi * cfg.ft_filter_hz * cfg.timestep)
+        if self._c:
+            self._step_c(kp, kv, alpha if cfg.ft_filter_hz else 1.0)
+            return
         for _ in range(self.substeps):
             self.scene.before_substep(m, d)
             self._servo(kp, kv)
@@ -194,6 +218,21 @@ class Plant:
             self._wrench = (
                 raw if cfg.ft_filter_hz == 0 else self._wrench + alpha * (raw - self._wrench)
             )
+        self.t = round(self.t + cfg.Ts, 12)
+
+    def _step_c(self, kp: float, kv: float, alpha: float) -> None:
+        """The "c" engine's tick (sim.plant_engine): gains once, substeps, filter in one pass."""
+        m, d, cfg = self.model, self.data, self.config
+        mocap = plant_engine.scene_tick(self.scene, m, d, self.substeps)
+        kv = cfg.velocity_gain if self._mode == "velocity" else kv
+        self._servo_c.set_gains(self._mode, kp, kv, self._q_ref, self._qd_ref, cfg.Ts)
+        self._runner.run(mocap)
+        self._guard()
+        if self._mode == "position":  # where the actuators' ramp (act) has run to
+            self._q_ref = d.act[self._servo_c.actadr].copy()
+        raw = self._runner.raw_wrenches(m.body_subtreemass[self._tool_body], m.opt.gravity)
+        keep, weights = plant_engine.filter_weights(self.substeps, alpha)
+        self._wrench = keep * self._wrench + weights @ raw
         self.t = round(self.t + cfg.Ts, 12)
 
     def _servo(self, kp: float, kv: float) -> None:

@@ -20,6 +20,10 @@ class Scene(Protocol):
     ``before_substep`` before every physics step (time-varying stiffness, moving workpieces, a
     simulated operator's wrench through ``xfrc_applied``) and ``extras`` at every control sample
     (scene readings such as a vision distance and normal, returned as float arrays).
+
+    The "c" plant engine (``PlantConfig.engine``, sim.plant_engine) calls hooks once per tick:
+    a scene's optional ``before_tick(model, data, times)`` (it may return every substep's mocap
+    poses, see ``mocap_path``), else ``before_substep`` once, held for the tick.
     """
 
     name: str
@@ -34,6 +38,16 @@ class Scene(Protocol):
     def before_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None: ...
 
     def extras(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]: ...
+
+
+def mocap_path(data: mujoco.MjData, index: int, poses) -> tuple[np.ndarray, np.ndarray]:
+    """All mocap poses at every substep, mocap ``index`` along ``poses`` [(pos, quat), ...]:
+    what a scene's ``before_tick`` returns to the "c" plant engine (sim.plant_engine)."""
+    pos = np.repeat(data.mocap_pos[None], len(poses), axis=0)
+    quat = np.repeat(data.mocap_quat[None], len(poses), axis=0)
+    for k, (p, q) in enumerate(poses):
+        pos[k, index], quat[k, index] = p, q
+    return pos, quat
 
 
 @register_scene("empty", config=None)

@@ -32,6 +32,7 @@ import numpy as np
 
 from sim.model import ArmSpec
 from sim.scenes import register_scene
+from sim.scenes.base import mocap_path
 from stc.errors import ConfigError
 from stc.validate import require
 
@@ -245,6 +246,14 @@ class PolishingScene:
         k, h, _ = self.field(data.time, u, v)
         model.jnt_stiffness[self._joint] = k
         model.qpos_spring[self._qadr] = h
+
+    def before_tick(self, model: mujoco.MjModel, data: mujoco.MjData, times: np.ndarray):
+        """The "c" plant engine's hook (sim.plant_engine): the field is set at the tick start
+        and held; a moving base follows its path at every substep (the poses returned)."""
+        self.before_substep(model, data)
+        if not self._moving:
+            return None
+        return mocap_path(data, self._mocap, [self.base_pose(t) for t in times])
 
     def extras(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
         # the base pose MuJoCo used in the step just taken (set one substep before data.time)

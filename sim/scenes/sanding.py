@@ -26,6 +26,7 @@ import numpy as np
 
 from sim.model import ArmSpec
 from sim.scenes import register_scene
+from sim.scenes.base import mocap_path
 from sim.scenes.depth_camera import CameraConfig, DepthCamera, DepthFrame
 from sim.scenes.operator import Guide, Operator, Push, Release, Weight, validate_events
 from sim.scenes.panel import CurvedPanel
@@ -203,6 +204,12 @@ class SandingScene:
         data.mocap_pos[self._mocap] = pos
         data.mocap_quat[self._mocap] = quat
         data.xfrc_applied[self._tool] = self.operator.wrench(data.time, data.xipos[self._tool])
+
+    def before_tick(self, model: mujoco.MjModel, data: mujoco.MjData, times: np.ndarray):
+        """The "c" plant engine's hook (sim.plant_engine): the operator's wrench is taken at the
+        tick start and held; the panel follows its script at every substep (poses returned)."""
+        self.before_substep(model, data)
+        return mocap_path(data, self._mocap, [self.panel_pose_at(t) for t in times])
 
     def extras(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
         """Truth for metrics: panel pose, operator force, exact tip-panel distance and normal."""

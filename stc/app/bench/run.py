@@ -143,26 +143,35 @@ def scaling_cases(quick: bool, repeats: int) -> tuple[list[dict], dict]:
 
 
 def closed_loop_speed(seconds: float) -> dict:
-    """Simulated seconds per wall second of the 000 polishing run (pinv)."""
+    """Simulated seconds per wall second of the 000 polishing run (pinv), per plant engine,
+    and of bare physics on the same scene in contact (docs/performance.md)."""
     from sim.loop import run_loop
     from sim.plant import Plant, PlantConfig
+    from sim.plant_engine import physics_only_factor
     from sim.scenes import make_scene
     from stc.config import build_dataclass, load_config
     from stc.papers.p000_polishing.controller import SurfaceTreatment, SurfaceTreatmentParams
 
     cfg = load_config(Path(__file__).parents[3] / "examples/configs/polishing_sawyer.toml")
-    plant = Plant(
-        make_scene("polishing", cfg.scene), build_dataclass(PlantConfig, cfg.plant, "plant")
-    )
-    params = build_dataclass(SurfaceTreatmentParams, cfg.controller, "controller")
-    ctrl = SurfaceTreatment(plant.robot, params, make_resolver("pinv"), plant.config.Ts)
-    result = run_loop(plant, ctrl, seconds)
-    steps = result.ticks * plant.substeps
-    out = {"sim_s": result.sim_time_s, "wall_s": result.wall_time_s,
-           "realtime_factor": result.realtime_factor,
-           "physics_steps_per_s": steps / result.wall_time_s}  # fmt: skip
-    _say(f"  closed loop polishing: {out['realtime_factor']:.1f} x real time, "
-         f"{out['physics_steps_per_s']:.0f} physics steps/s")  # fmt: skip
+    out: dict = {}
+    for engine in ("python", "c"):
+        table = {**cfg.plant, "engine": engine}
+        plant = Plant(
+            make_scene("polishing", cfg.scene), build_dataclass(PlantConfig, table, "plant")
+        )
+        params = build_dataclass(SurfaceTreatmentParams, cfg.controller, "controller")
+        ctrl = SurfaceTreatment(plant.robot, params, make_resolver("pinv"), plant.config.Ts)
+        result = run_loop(plant, ctrl, seconds)
+        steps = result.ticks * plant.substeps
+        key = "" if engine == "c" else "_python"  # the default engine keeps the old keys
+        out.update({f"sim_s{key}": result.sim_time_s, f"wall_s{key}": result.wall_time_s,
+                    f"realtime_factor{key}": result.realtime_factor,
+                    f"physics_steps_per_s{key}": steps / result.wall_time_s})  # fmt: skip
+        _say(f"  closed loop polishing ({engine} engine): {result.realtime_factor:.1f} x real "
+             f"time, {steps / result.wall_time_s:.0f} physics steps/s")  # fmt: skip
+    # bare mj_step from the end of the run: the tool pressed on the sheet
+    out["physics_only_factor"] = physics_only_factor(plant.model, plant.data, seconds)
+    _say(f"  bare physics, same scene in contact: {out['physics_only_factor']:.1f} x real time")
     return out
 
 

@@ -1,0 +1,222 @@
+"""The plant's "c" engine: the joint servo as MuJoCo actuators, a tick's substeps without Python.
+
+``PlantConfig.engine = "python"`` runs, for every physics step, the scene hook, the computed-
+torque servo (``mj_fullM``, ``M @ acc + bias``), ``mj_step``, the guard and the F/T filter in
+Python (``sim.plant``). This engine moves everything per substep into MuJoCo and sets it once
+per tick (``Ts``):
+
+- each arm actuator becomes a ``general`` actuator with an integrator state (``act``) and an
+  affine bias, ``force = gain act + b0 + b1 q + b2 qd`` at every physics step:
+  position mode ``gain = kp M_ii``, ``b = (kv M_ii qd_ref + c_i, -kp M_ii, -kv M_ii + B_i)``,
+  ``act`` starts at ``q_ref`` and integrates ``ctrl = qd_ff`` (the feed-forward ramp of the
+  python servo, the same Euler ramp); velocity mode ``gain = 0``,
+  ``b = (kv M_ii qd_cmd + c_i, 0, -kv M_ii + B_i)``.
+  ``M_ii`` is the mass matrix diagonal and ``c_i`` the Coriolis torque, both at the tick start;
+  ``B_i`` is the joint's viscous damping, compensated as the python servo does;
+- the joints' inertial coupling (the off-diagonal part of ``M acc``, with ``M`` at the tick
+  start) is a second actuator per joint whose force is its own filter state: the acceleration
+  is what the servo's linear error model predicts from the tick start, exactly
+  ``kv e'(0) exp(-kv t)`` in velocity mode (a ``filterexact`` state with time constant
+  ``1 / kv``), the tick's mean acceleration in position mode (held). Without it the light
+  wrist joints of the Sawyer tracked a velocity sine 7x worse (docs/performance.md);
+- gravity is compensated by MuJoCo at every step: ``gravcomp = 1`` on every arm body with the
+  arm joints' ``actgravcomp`` (the force goes through the actuators, as a robot's servo);
+- the substeps run as ``mj_step`` calls that only copy the sensor data out (one C call,
+  ``mj_step(nstep=...)``, when the F/T filter is off), and the 73 Hz first-order filter is
+  applied to them in one vectorised pass, exact over the substeps (the same discrete filter).
+  ``mujoco.rollout`` does the copying in C but cost more per tick here (288 us against 245 us
+  for this loop on 20 polishing steps, docs/performance.md);
+- scene hooks run once per tick: a scene's ``before_tick(model, data, times)`` may return the
+  mocap poses of every substep (a scripted moving workpiece stays exact); a scene without it
+  has its ``before_substep`` called once, held for the tick (zero-order hold at ``Ts``).
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+import time
+
+import mujoco
+import numpy as np
+import scipy.linalg
+
+from sim.model import ArmSpec
+
+
+def prepare_spec(arm: ArmSpec) -> None:
+    """Turn the arm's torque motors into servo actuators and let MuJoCo compensate gravity."""
+    add_frame_sensors(arm)
+    spec, joints = arm.spec, set(arm.joints)
+    for name in arm.actuators:
+        act = spec.actuator(name)
+        act.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR  # act' = ctrl: the reference ramp
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        act.gainprm[0] = 0.0
+        act.actlimited = False
+    for i, name in enumerate(arm.joints):
+        spec.joint(name).actgravcomp = True
+        # the joints' inertial coupling, a force decaying as the velocity servo's error does
+        spec.add_actuator(
+            name=f"coupling{i + 1}",
+            target=name,
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            dyntype=mujoco.mjtDyn.mjDYN_FILTEREXACT,
+            dynprm=[1.0] + [0.0] * 9,
+        )
+    for body in spec.bodies:  # every body carried by an arm joint, the tool included
+        b = body
+        while b is not None and b.name != "world":
+            if any(j.name in joints for j in b.joints):
+                body.gravcomp = 1.0
+                break
+            b = b.parent
+
+
+def filter_weights(n: int, alpha: float) -> tuple[float, np.ndarray]:
+    """``w_n = a0 w_0 + weights @ raw`` for ``w_{k+1} = w_k + alpha (raw_k - w_k)``, k < n."""
+    if alpha == 1.0:  # filter off: the last raw value
+        weights = np.zeros(n)
+        weights[-1] = 1.0
+        return 0.0, weights
+    keep = 1.0 - alpha
+    return keep**n, alpha * keep ** np.arange(n - 1, -1, -1)
+
+
+@functools.lru_cache(maxsize=8)
+def _error_flow(kp: float, kv: float, Ts: float) -> np.ndarray:
+    """``exp(A Ts)`` of the servo's error dynamics ``e'' = -kv e' - kp e`` on ``(e, e')``."""
+    return scipy.linalg.expm(np.array([[0.0, 1.0], [-kp, -kv]]) * Ts)
+
+
+class ActuatorServo:
+    """The servo of the module docstring on a model prepared by :func:`prepare_spec`."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, arm: ArmSpec, n: int):
+        self.model, self.data, self.n = model, data, n
+        obj = mujoco.mjtObj.mjOBJ_ACTUATOR
+        self._act = np.array([mujoco.mj_name2id(model, obj, a) for a in arm.actuators])
+        if np.any(self._act != np.arange(n)):
+            raise RuntimeError("the arm's actuators must be the model's first n actuators")
+        self.actadr = model.actuator_actadr[:n].copy()
+        self._cpl = np.array([mujoco.mj_name2id(model, obj, f"coupling{i + 1}") for i in range(n)])
+        self._cpl_adr = model.actuator_actadr[self._cpl].copy()
+        self._M = np.zeros((model.nv, model.nv))
+        self.coupling = True  # off only to measure what it buys (docs/performance.md)
+
+    def set_reference(self, q_ref: np.ndarray, qd_ref: np.ndarray, mode: str) -> None:
+        """A new command: the ramp restarts at ``q_ref`` (position) and runs along ``qd_ref``."""
+        d = self.data
+        d.act[self.actadr] = q_ref if mode == "position" else 0.0
+        d.ctrl[: self.n] = qd_ref if mode == "position" else 0.0
+
+    def set_gains(self, mode: str, kp: float, kv: float, q_ref, qd_ref, Ts: float) -> None:
+        """Gains and constant bias for the coming tick, from the present state."""
+        m, d, n = self.model, self.data, self.n
+        mujoco.mj_fullM(m, d, self._M)
+        M = self._M[:n, :n]
+        mii = np.diag(M).copy()
+        coriolis = d.qfrc_bias[:n] - d.qfrc_gravcomp[:n]  # gravity is MuJoCo's, live
+        # the joints' coupling through M (the off-diagonal part of M acc): the acceleration the
+        # servo's own linear error model (e'' = -kv e' - kp e) predicts from the tick start;
+        # velocity mode: acc = kv e'(0) exp(-kv t), exact in the coupling actuators' filter
+        # state; position mode: held at the tick's mean acceleration
+        ed0 = qd_ref - d.qvel[:n]
+        if mode == "position":
+            phi = _error_flow(kp, kv, Ts)
+            acc = (ed0 - phi[1, 0] * (q_ref - d.qpos[:n]) - phi[1, 1] * ed0) / Ts
+        else:
+            acc = kv * ed0
+        coupling = M @ acc - mii * acc if self.coupling else np.zeros(n)
+        d.act[self._cpl_adr] = coupling
+        d.ctrl[self._cpl] = coupling if mode == "position" else 0.0
+        if mode == "velocity" and kv > 0:
+            m.actuator_dynprm[self._cpl, 0] = 1.0 / kv
+        kv_m = kv * mii
+        m.actuator_gainprm[:n, 0] = kp * mii if mode == "position" else 0.0
+        m.actuator_biasprm[:n, 0] = kv_m * qd_ref + coriolis
+        m.actuator_biasprm[:n, 1] = -kp * mii if mode == "position" else 0.0
+        m.actuator_biasprm[:n, 2] = -kv_m + m.dof_damping[:n]
+
+
+_FRAME_SENSORS = ("ft_xaxis", "ft_yaxis", "ft_zaxis", "tool_com")
+
+
+def add_frame_sensors(arm: ArmSpec) -> None:
+    """The F/T site's axes (world) and the tool COM in the site frame, for the weight tare."""
+    obj, sens = mujoco.mjtObj, mujoco.mjtSensor
+    axes = (sens.mjSENS_FRAMEXAXIS, sens.mjSENS_FRAMEYAXIS, sens.mjSENS_FRAMEZAXIS)
+    for name, kind in zip(_FRAME_SENSORS, axes, strict=False):
+        arm.spec.add_sensor(name=name, type=kind, objtype=obj.mjOBJ_SITE, objname=arm.ft_site)
+    arm.spec.add_sensor(
+        name="tool_com",
+        type=sens.mjSENS_FRAMEPOS,
+        objtype=obj.mjOBJ_BODY,  # the body's inertial frame: its COM
+        objname=arm.tool_body,
+        reftype=obj.mjOBJ_SITE,
+        refname=arm.ft_site,
+    )
+
+
+class SubstepRunner:
+    """``nstep`` physics steps with every step's sensor data copied out (one copy a step)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, nstep: int, last_only: bool):
+        self.model, self.data, self.nstep = model, data, nstep
+        self.last_only = last_only  # no F/T filter: only the last step is read
+        self.sensordata = np.zeros((nstep, model.nsensordata))
+        adr = {
+            name: int(model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)])
+            for name in ("ft_force", "ft_torque", *_FRAME_SENSORS)
+        }
+        self._f, self._t, self._com = adr["ft_force"], adr["ft_torque"], adr["tool_com"]
+        self._axes = [adr[name] for name in _FRAME_SENSORS[:3]]
+
+    def run(self, mocap: tuple[np.ndarray, np.ndarray] | None) -> None:
+        m, d, buf = self.model, self.data, self.sensordata
+        if mocap is None and self.last_only:
+            mujoco.mj_step(m, d, nstep=self.nstep)  # one C call
+            buf[-1] = d.sensordata
+            return
+        if mocap is None:
+            for k in range(self.nstep):
+                mujoco.mj_step(m, d)
+                buf[k] = d.sensordata
+            return
+        for k in range(self.nstep):
+            d.mocap_pos[:], d.mocap_quat[:] = mocap[0][k], mocap[1][k]
+            mujoco.mj_step(m, d)
+            buf[k] = d.sensordata
+
+    def raw_wrenches(self, mass: float, gravity: np.ndarray) -> np.ndarray:
+        """``Plant._raw_wrench`` of every step at once, ``(nstep, 6)``."""
+        s = self.sensordata
+        g_site = np.stack([s[:, a : a + 3] @ gravity for a in self._axes], axis=1)  # R^T g
+        f_weight = -mass * g_site
+        c = s[:, self._com : self._com + 3]
+        tau_weight = (
+            c[:, [1, 2, 0]] * f_weight[:, [2, 0, 1]] - c[:, [2, 0, 1]] * f_weight[:, [1, 2, 0]]
+        )
+        f, tau = s[:, self._f : self._f + 3], s[:, self._t : self._t + 3]
+        return -np.concatenate([f - f_weight, tau - tau_weight], axis=1)
+
+
+def scene_tick(scene, model, data, nstep: int):
+    """Run the scene's hook for a tick; the per-substep mocap poses if it gives them."""
+    hook = getattr(scene, "before_tick", None)
+    if hook is None:
+        scene.before_substep(model, data)  # held for the tick
+        return None
+    times = data.time + model.opt.timestep * np.arange(nstep)
+    return hook(model, data, times)
+
+
+def physics_only_factor(model: mujoco.MjModel, data: mujoco.MjData, seconds: float) -> float:
+    """Simulated seconds per wall second of bare ``mj_step`` from ``data``'s state (on a copy,
+    actuator commands and gains held): the limit of any plant loop on this scene."""
+    d = copy.copy(data)
+    nstep = max(1, round(seconds / model.opt.timestep))
+    t0 = time.perf_counter()
+    mujoco.mj_step(model, d, nstep=nstep)
+    return nstep * model.opt.timestep / (time.perf_counter() - t0)
