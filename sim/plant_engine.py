@@ -17,7 +17,7 @@ per tick (``Ts``):
   start) is a second actuator per joint whose force is its own filter state: the acceleration
   is what the servo's linear error model predicts from the tick start, exactly
   ``kv e'(0) exp(-kv t)`` in velocity mode (a ``filterexact`` state with time constant
-  ``1 / kv``), the tick's mean acceleration in position mode (held). Without it the light
+  ``1 / kv``), its mean over the tick's substeps in position mode (held). Without it the light
   wrist joints of the Sawyer tracked a velocity sine 7x worse (docs/performance.md);
 - gravity is compensated by MuJoCo at every step: ``gravcomp = 1`` on every arm body with the
   arm joints' ``actgravcomp`` (the force goes through the actuators, as a robot's servo);
@@ -85,9 +85,16 @@ def filter_weights(n: int, alpha: float) -> tuple[float, np.ndarray]:
 
 
 @functools.lru_cache(maxsize=8)
-def _error_flow(kp: float, kv: float, Ts: float) -> np.ndarray:
-    """``exp(A Ts)`` of the servo's error dynamics ``e'' = -kv e' - kp e`` on ``(e, e')``."""
-    return scipy.linalg.expm(np.array([[0.0, 1.0], [-kp, -kv]]) * Ts)
+def _mean_acceleration_map(kp: float, kv: float, dt: float, nstep: int) -> np.ndarray:
+    """Row ``r`` with ``mean_k qdd(k dt) = r @ (e, e')(0)``, k < nstep, for the servo's error
+    ``e = q_ref - q`` under ``e'' = -kv e' - kp e`` (``qdd = kp e + kv e'`` on a ramp): the
+    acceleration the python servo would demand at the substeps' starts, averaged."""
+    step = scipy.linalg.expm(np.array([[0.0, 1.0], [-kp, -kv]]) * dt)
+    flow, total = np.eye(2), np.zeros((2, 2))
+    for _ in range(nstep):
+        total += flow
+        flow = step @ flow
+    return np.array([kp, kv]) @ total / nstep
 
 
 class ActuatorServo:
@@ -123,9 +130,14 @@ class ActuatorServo:
         # velocity mode: acc = kv e'(0) exp(-kv t), exact in the coupling actuators' filter
         # state; position mode: held at the tick's mean acceleration
         ed0 = qd_ref - d.qvel[:n]
+        nstep = round(Ts / m.opt.timestep)
+        if nstep == 1:  # one step a tick: the python servo's torque itself, held for the step
+            e0 = q_ref - d.qpos[:n] if mode == "position" else 0.0
+            self._explicit(M, coriolis, kp * e0 + kv * ed0)
+            return
         if mode == "position":
-            phi = _error_flow(kp, kv, Ts)
-            acc = (ed0 - phi[1, 0] * (q_ref - d.qpos[:n]) - phi[1, 1] * ed0) / Ts
+            r = _mean_acceleration_map(kp, kv, m.opt.timestep, nstep)
+            acc = r[0] * (q_ref - d.qpos[:n]) + r[1] * ed0
         else:
             acc = kv * ed0
         coupling = M @ acc - mii * acc if self.coupling else np.zeros(n)
@@ -138,6 +150,14 @@ class ActuatorServo:
         m.actuator_biasprm[:n, 0] = kv_m * qd_ref + coriolis
         m.actuator_biasprm[:n, 1] = -kp * mii if mode == "position" else 0.0
         m.actuator_biasprm[:n, 2] = -kv_m + m.dof_damping[:n]
+
+    def _explicit(self, M: np.ndarray, coriolis: np.ndarray, acc: np.ndarray) -> None:
+        """A constant torque ``M acc + c + B qd``: with MuJoCo's implicit actuator damping a
+        single-step tick started feed motions with a 12 % normal-force dip on 001's belt."""
+        m, d, n = self.model, self.data, self.n
+        d.act[self._cpl_adr] = d.ctrl[self._cpl] = 0.0
+        m.actuator_gainprm[:n, 0] = m.actuator_biasprm[:n, 1] = m.actuator_biasprm[:n, 2] = 0.0
+        m.actuator_biasprm[:n, 0] = M @ acc + coriolis + m.dof_damping[:n] * d.qvel[:n]
 
 
 _FRAME_SENSORS = ("ft_xaxis", "ft_yaxis", "ft_zaxis", "tool_com")
