@@ -80,6 +80,7 @@ def tick_log(tmp_path_factory) -> bytes:
         "--set", "scenario.duration_s=0.3",
         "--set", "compare.closed_loop=[]",
         "--set", "compare.replay=[]",
+        "--set", "plant.engine=python",  # the reference engine (the "c" one: test_plant_engine)
         "--out", str(out),
     ]  # fmt: skip
     assert main(args) == 0

@@ -92,3 +92,20 @@ def test_c_engine_is_deterministic_bitwise():
 def test_engine_names_are_checked():
     with pytest.raises(ConfigError, match="plant.engine"):
         PlantConfig(engine="fortran").validate()
+
+
+def test_identical_configs_write_bitwise_identical_tick_logs_with_the_c_engine(tmp_path):
+    from pathlib import Path
+
+    from stc.app.cli import main
+
+    config = Path(__file__).parent.parent / "examples" / "configs" / "polishing_sawyer.toml"
+    logs = []
+    for run in ("a", "b"):
+        args = ["run", str(config), "--set", "scenario.duration_s=0.2",
+                "--set", "compare.closed_loop=[]", "--set", "compare.replay=[]",
+                "--set", "plant.engine=c", "--out", str(tmp_path / run)]  # fmt: skip
+        assert main(args) == 0
+        (log,) = (tmp_path / run).glob("*.runlog.jsonl")
+        logs.append(log.read_bytes())
+    assert len(logs[0]) > 0 and logs[0] == logs[1]
