@@ -191,7 +191,9 @@ class SubstepRunner:
             for name in ("ft_force", "ft_torque", *_FRAME_SENSORS)
         }
         self._f, self._t, self._com = adr["ft_force"], adr["ft_torque"], adr["tool_com"]
-        self._axes = [adr[name] for name in _FRAME_SENSORS[:3]]
+        self._axes = adr["ft_xaxis"]  # x, y, z axes follow each other: R's columns, 9 values
+        if [adr[a] - self._axes for a in _FRAME_SENSORS[:3]] != [0, 3, 6]:
+            raise RuntimeError("the F/T site's axis sensors must be consecutive")
 
     def run(self, mocap: tuple[np.ndarray, np.ndarray] | None) -> None:
         m, d, buf = self.model, self.data, self.sensordata
@@ -212,7 +214,7 @@ class SubstepRunner:
     def raw_wrenches(self, mass: float, gravity: np.ndarray) -> np.ndarray:
         """``Plant._raw_wrench`` of every step at once, ``(nstep, 6)``."""
         s = self.sensordata
-        g_site = np.stack([s[:, a : a + 3] @ gravity for a in self._axes], axis=1)  # R^T g
+        g_site = s[:, self._axes : self._axes + 9].reshape(-1, 3, 3) @ gravity  # R^T g
         f_weight = -mass * g_site
         c = s[:, self._com : self._com + 3]
         tau_weight = (
