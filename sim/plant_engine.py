@@ -26,8 +26,9 @@ per tick (``Ts``):
   applied to them in one vectorised pass, exact over the substeps (the same discrete filter).
   ``mujoco.rollout`` does the copying in C but cost more per tick here (288 us against 245 us
   for this loop on 20 polishing steps, docs/performance.md);
-- scene hooks run once per tick: a scene's ``before_tick(model, data, times)`` may return the
-  mocap poses of every substep (a scripted moving workpiece stays exact); a scene without it
+- scene hooks run once per tick: a scene's ``before_tick(model, data, times)`` may return
+  per-substep writes (mocap poses, driven joints: a scripted moving workpiece stays exact,
+  see ``SubstepRunner.run``); a scene without it
   has its ``before_substep`` called once, held for the tick (zero-order hold at ``Ts``).
 """
 
@@ -195,19 +196,22 @@ class SubstepRunner:
         if [adr[a] - self._axes for a in _FRAME_SENSORS[:3]] != [0, 3, 6]:
             raise RuntimeError("the F/T site's axis sensors must be consecutive")
 
-    def run(self, mocap: tuple[np.ndarray, np.ndarray] | None) -> None:
+    def run(self, writes: list | None) -> None:
+        """The steps; ``writes`` ``[(array, index, values), ...]`` put ``values[k]`` into
+        ``array[index]`` before step ``k`` (a scene's scripted motion)."""
         m, d, buf = self.model, self.data, self.sensordata
-        if mocap is None and self.last_only:
+        if writes is None and self.last_only:
             mujoco.mj_step(m, d, nstep=self.nstep)  # one C call
             buf[-1] = d.sensordata
             return
-        if mocap is None:
+        if writes is None:
             for k in range(self.nstep):
                 mujoco.mj_step(m, d)
                 buf[k] = d.sensordata
             return
         for k in range(self.nstep):
-            d.mocap_pos[:], d.mocap_quat[:] = mocap[0][k], mocap[1][k]
+            for array, index, values in writes:
+                array[index] = values[k]
             mujoco.mj_step(m, d)
             buf[k] = d.sensordata
 
@@ -225,7 +229,7 @@ class SubstepRunner:
 
 
 def scene_tick(scene, model, data, nstep: int):
-    """Run the scene's hook for a tick; the per-substep mocap poses if it gives them."""
+    """Run the scene's hook for a tick; the per-substep writes if it gives them."""
     hook = getattr(scene, "before_tick", None)
     if hook is None:
         scene.before_substep(model, data)  # held for the tick

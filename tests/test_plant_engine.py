@@ -109,3 +109,24 @@ def test_identical_configs_write_bitwise_identical_tick_logs_with_the_c_engine(t
         (log,) = (tmp_path / run).glob("*.runlog.jsonl")
         logs.append(log.read_bytes())
     assert len(logs[0]) > 0 and logs[0] == logs[1]
+
+
+@pytest.mark.parametrize("engine", ["python", "c"])
+def test_jointed_polishing_base_moves_along_its_path_with_its_velocity(engine):
+    """scene.base = "joints": the sheet's pose is the mocap path's, and it has the velocity."""
+    table = {"motion_amplitude": [0.02, 0.02, 0.005], "motion_hz": 0.5, "tilt_amplitude": 0.15,
+             "tilt_hz": 0.5}  # fmt: skip
+    scene = make_scene("polishing", {**table, "base": "joints"})
+    plant = Plant(scene, PlantConfig(servo="velocity", engine=engine))
+    for _ in range(5):
+        plant.apply(Command("velocity", np.zeros(plant.n)))
+        plant.step()
+    d, base = plant.data, scene._base
+    t_last = plant.t - plant.config.timestep  # the last step's path point (xpos: before it)
+    pos, quat = scene.base_pose(t_last)
+    np.testing.assert_allclose(d.xpos[base], pos, atol=1e-9)
+    np.testing.assert_allclose(d.xquat[base], quat, atol=1e-9)
+    _, v = scene._jointed.state(t_last)  # written before the last step, what contact saw
+    dof = plant.model.jnt_dofadr[plant.model.body_jntadr[base]]
+    np.testing.assert_allclose(d.qvel[dof : dof + 4], v, atol=1e-7)  # the sheet's push
+    assert np.abs(v[:3]).max() > 0.01  # m/s: a real surface velocity

@@ -22,8 +22,8 @@ class Scene(Protocol):
     (scene readings such as a vision distance and normal, returned as float arrays).
 
     The "c" plant engine (``PlantConfig.engine``, sim.plant_engine) calls hooks once per tick:
-    a scene's optional ``before_tick(model, data, times)`` (it may return every substep's mocap
-    poses, see ``mocap_path``), else ``before_substep`` once, held for the tick.
+    a scene's optional ``before_tick(model, data, times)`` (it may return per-substep writes,
+    e.g. ``mocap_path``), else ``before_substep`` once, held for the tick.
     """
 
     name: str
@@ -40,14 +40,12 @@ class Scene(Protocol):
     def extras(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]: ...
 
 
-def mocap_path(data: mujoco.MjData, index: int, poses) -> tuple[np.ndarray, np.ndarray]:
-    """All mocap poses at every substep, mocap ``index`` along ``poses`` [(pos, quat), ...]:
-    what a scene's ``before_tick`` returns to the "c" plant engine (sim.plant_engine)."""
-    pos = np.repeat(data.mocap_pos[None], len(poses), axis=0)
-    quat = np.repeat(data.mocap_quat[None], len(poses), axis=0)
-    for k, (p, q) in enumerate(poses):
-        pos[k, index], quat[k, index] = p, q
-    return pos, quat
+def mocap_path(data: mujoco.MjData, index: int, poses) -> list:
+    """Mocap ``index`` along ``poses`` [(pos, quat), ...], one a substep: the writes a scene's
+    ``before_tick`` returns to the "c" plant engine (sim.plant_engine)."""
+    pos = np.array([p for p, _ in poses])
+    quat = np.array([q for _, q in poses])
+    return [(data.mocap_pos, index, pos), (data.mocap_quat, index, quat)]
 
 
 @register_scene("empty", config=None)

@@ -33,6 +33,7 @@ import numpy as np
 from sim.model import ArmSpec
 from sim.scenes import register_scene
 from sim.scenes.base import mocap_path
+from sim.scenes.moving_base import JointedBase
 from stc.errors import ConfigError
 from stc.validate import require
 
@@ -72,6 +73,8 @@ class PolishingConfig:
         tilt_amplitude: tilt amplitude about ``tilt_axis``, rad (at most 30 deg).
         tilt_axis: world axis of the tilt, through the plate centre.
         tilt_hz: frequency of the tilt, Hz.
+        base: how a moving sheet is moved: ``"mocap"`` (teleported between steps: contact
+            sees no surface velocity) or ``"joints"`` (driven joints, sim.scenes.moving_base).
     """
 
     center: tuple[float, ...] = (0.448, 0.161, -0.033)
@@ -99,6 +102,7 @@ class PolishingConfig:
     tilt_amplitude: float = 0.0
     tilt_axis: tuple[float, ...] = (1.0, 0.0, 0.0)
     tilt_hz: float = 0.1
+    base: str = "mocap"
 
     def __post_init__(self):
         positive = ("density", "stiffness", "soft_stiffness", "lift_ramp_s", "lift_transition")
@@ -106,6 +110,8 @@ class PolishingConfig:
         require(self, "scene", ("damping", "friction"), strict=False)
         if len(self.size) != 3 or min(self.size) <= 0:
             raise ConfigError("scene.size", f"must be 3 lengths > 0, got {self.size!r}")
+        if self.base not in ("mocap", "joints"):
+            raise ConfigError("scene.base", f"must be 'mocap' or 'joints', got {self.base!r}")
         if not self.lift_end_s > self.lift_start_s:
             raise ConfigError(
                 "scene.lift_end_s", f"must follow lift_start_s, got {self.lift_end_s}"
@@ -134,6 +140,7 @@ class PolishingScene:
         self._k_override: float | None = None
         c = self.config
         self._moving = c.tilt_amplitude != 0 or any(a != 0 for a in c.motion_amplitude)
+        self._jointed = JointedBase(c) if self._moving and c.base == "joints" else None
 
     # -- the field and the trajectory (pure functions of time and plate coordinates) ----------
     def base_stiffness(self, t: float) -> float:
@@ -188,7 +195,10 @@ class PolishingScene:
     def build(self, arm: ArmSpec) -> None:
         c = self.config
         pos, quat = self.base_pose(0.0)
-        base = arm.spec.worldbody.add_body(name="plate_base", mocap=True, pos=pos, quat=quat)
+        if self._jointed is not None:
+            base = self._jointed.build(arm.spec)
+        else:
+            base = arm.spec.worldbody.add_body(name="plate_base", mocap=True, pos=pos, quat=quat)
         # the plate hangs half a thickness below the base so that qpos = 0 is the unloaded top
         lx, ly, h = c.size
         plate = base.add_body(name="plate", pos=[0, 0, -h / 2], gravcomp=1.0)  # F = k x exactly
@@ -222,11 +232,19 @@ class PolishingScene:
         obj = mujoco.mjtObj
         self._joint = mujoco.mj_name2id(model, obj.mjOBJ_JOINT, "plate_slide")
         self._qadr = model.jnt_qposadr[self._joint]
-        self._mocap = model.body_mocapid[mujoco.mj_name2id(model, obj.mjOBJ_BODY, "plate_base")]
+        self._base = mujoco.mj_name2id(model, obj.mjOBJ_BODY, "plate_base")
+        self._mocap = model.body_mocapid[self._base]
+        if self._jointed is not None:
+            self._jointed.bind(model)
         self._geom = mujoco.mj_name2id(model, obj.mjOBJ_GEOM, "plate")
         self._tip_site = mujoco.mj_name2id(model, obj.mjOBJ_SITE, self._tip_name)
         self._tip_geom = model.pair_geom1[mujoco.mj_name2id(model, obj.mjOBJ_PAIR, "tip_plate")]
         self.before_substep(model, data)
+
+    def _base_pose_now(self, data: mujoco.MjData) -> tuple[np.ndarray, np.ndarray]:
+        if self._jointed is not None:  # the kinematics of the step just taken
+            return data.xpos[self._base], data.xquat[self._base]
+        return data.mocap_pos[self._mocap], data.mocap_quat[self._mocap]
 
     def tip_on_plate(self, data: mujoco.MjData, pos, quat) -> np.ndarray:
         """The tool tip in the base frame (u, v along the plate, w along its normal), m."""
@@ -236,12 +254,14 @@ class PolishingScene:
 
     def before_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         # a Python step costs ~4 physics steps: skip what a static, unlifted sheet never needs
-        if self._moving:
+        if self._jointed is not None:
+            self._jointed.drive(data, data.time)
+        elif self._moving:
             pos, quat = self.base_pose(data.time)
             data.mocap_pos[self._mocap], data.mocap_quat[self._mocap] = pos, quat
         u = v = 0.0
         if self.config.corner_lift:
-            pos, quat = data.mocap_pos[self._mocap], data.mocap_quat[self._mocap]
+            pos, quat = self._base_pose_now(data)
             u, v, _ = self.tip_on_plate(data, pos, quat)  # the last step's kinematics: 1 ms late
         k, h, _ = self.field(data.time, u, v)
         model.jnt_stiffness[self._joint] = k
@@ -251,13 +271,15 @@ class PolishingScene:
         """The "c" plant engine's hook (sim.plant_engine): the field is set at the tick start
         and held; a moving base follows its path at every substep (the poses returned)."""
         self.before_substep(model, data)
+        if self._jointed is not None:
+            return self._jointed.writes(data, times)
         if not self._moving:
             return None
         return mocap_path(data, self._mocap, [self.base_pose(t) for t in times])
 
     def extras(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
         # the base pose MuJoCo used in the step just taken (set one substep before data.time)
-        pos, quat = data.mocap_pos[self._mocap].copy(), data.mocap_quat[self._mocap].copy()
+        pos, quat = (p.copy() for p in self._base_pose_now(data))
         uvw = self.tip_on_plate(data, pos, quat)
         _, _, lift = self.field(data.time, uvw[0], uvw[1])
         R = np.empty(9)
