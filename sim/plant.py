@@ -157,6 +157,7 @@ class Plant:
         self._qd_ref = np.zeros(self.n)
         self._mode = self.config.servo
         if self._c:
+            self._servo_c.set_reference(self._q_ref, self._qd_ref, self._mode)
             mujoco.mj_forward(self.model, self.data)  # M and Coriolis at q0 for the gains
             self._servo_c.set_gains(self._mode, 0.0, 0.0, self._q_ref, self._qd_ref, 1.0)
         else:
@@ -194,6 +195,8 @@ class Plant:
             ff = np.zeros(self.n) if command.qd_ff is None else command.qd_ff
             self._qd_ref = ff.copy()
             self._q_ref = command.value - self.config.Ts * ff
+        if self._c:
+            self._servo_c.set_reference(self._q_ref, self._qd_ref, self._mode)
 
     def step(self) -> None:
         """Advance one control period (``substeps`` physics steps) under the held command."""
@@ -226,7 +229,7 @@ class Plant:
         self._runner.run(mocap)
         self._guard()
         if self._mode == "position":  # where the actuators' ramp (act) has run to
-            self._q_ref = self._servo_c.q_ref()
+            self._q_ref = d.act[self._servo_c.actadr].copy()
         raw = self._runner.raw_wrenches(m.body_subtreemass[self._tool_body], m.opt.gravity)
         keep, weights = plant_engine.filter_weights(self.substeps, alpha)
         self._wrench = keep * self._wrench + weights @ raw

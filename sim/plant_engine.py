@@ -5,20 +5,20 @@ torque servo (``mj_fullM``, ``M @ acc + bias``), ``mj_step``, the guard and the 
 Python (``sim.plant``). This engine moves everything per substep into MuJoCo and sets it once
 per tick (``Ts``):
 
-- the computed-torque servo ``tau = M (kp e + kv e') + c + B qd`` (``e = q_ref - q``) is MuJoCo
-  actuators with ``M`` and the Coriolis torque ``c`` held for the tick: ``M = V diag(lam) V^T``
-  (``eigh`` at the tick start), one fixed tendon per eigenvector ``v_k`` (length ``v_k . q``,
-  its coefficients rewritten each tick) and on it a ``general`` actuator with an integrator
-  state and an affine bias, ``force_k = kp lam_k (act_k - v_k . q) + kv lam_k (v_k . qd_ref -
-  v_k . qd)``: the tendons map it back to ``V diag(lam) V^T (kp e + kv e') = M (...)``, exactly.
-  ``act_k`` starts at ``v_k . q_ref`` and integrates ``ctrl_k = v_k . qd_ff`` (the python
-  servo's feed-forward ramp, the same Euler ramp); velocity mode has ``kp = 0``,
-  ``kv = velocity_gain``. The joint motors carry ``c`` (constant) and ``B qd`` (the joints'
-  viscous damping, compensated as the python servo does). ``diagonal_only`` (``M``'s diagonal,
-  no modes) is kept to measure what the modes buy (docs/performance.md);
-- a tick of one substep (001's belt) applies the python servo's torque as a constant instead:
-  MuJoCo's implicit actuator damping (implicitfast) dipped the belt's normal force at a feed
-  start;
+- each arm actuator becomes a ``general`` actuator with an integrator state (``act``) and an
+  affine bias, ``force = gain act + b0 + b1 q + b2 qd`` at every physics step:
+  position mode ``gain = kp M_ii``, ``b = (kv M_ii qd_ref + c_i, -kp M_ii, -kv M_ii + B_i)``,
+  ``act`` starts at ``q_ref`` and integrates ``ctrl = qd_ff`` (the feed-forward ramp of the
+  python servo, the same Euler ramp); velocity mode ``gain = 0``,
+  ``b = (kv M_ii qd_cmd + c_i, 0, -kv M_ii + B_i)``.
+  ``M_ii`` is the mass matrix diagonal and ``c_i`` the Coriolis torque, both at the tick start;
+  ``B_i`` is the joint's viscous damping, compensated as the python servo does;
+- the joints' inertial coupling (the off-diagonal part of ``M acc``, with ``M`` at the tick
+  start) is a second actuator per joint whose force is its own filter state: the acceleration
+  is what the servo's linear error model predicts from the tick start, exactly
+  ``kv e'(0) exp(-kv t)`` in velocity mode (a ``filterexact`` state with time constant
+  ``1 / kv``), its mean over the tick's substeps in position mode (held). Without it the light
+  wrist joints of the Sawyer tracked a velocity sine 7x worse (docs/performance.md);
 - gravity is compensated by MuJoCo at every step: ``gravcomp = 1`` on every arm body with the
   arm joints' ``actgravcomp`` (the force goes through the actuators, as a robot's servo);
 - the substeps run as ``mj_step`` calls that only copy the sensor data out (one C call,
@@ -35,38 +35,37 @@ per tick (``Ts``):
 from __future__ import annotations
 
 import copy
+import functools
 import time
 
 import mujoco
 import numpy as np
+import scipy.linalg
 
 from sim.model import ArmSpec
 
 
 def prepare_spec(arm: ArmSpec) -> None:
-    """Add the servo's modal actuators and let MuJoCo compensate gravity (module docstring)."""
+    """Turn the arm's torque motors into servo actuators and let MuJoCo compensate gravity."""
     add_frame_sensors(arm)
     spec, joints = arm.spec, set(arm.joints)
-    for name in arm.actuators:  # the joint motors carry Coriolis, damping and gravcomp
+    for name in arm.actuators:
         act = spec.actuator(name)
+        act.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR  # act' = ctrl: the reference ramp
         act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
         act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
         act.gainprm[0] = 0.0
-    for k in range(len(arm.joints)):  # one fixed tendon per eigenvector of M, set per tick
-        tendon = spec.add_tendon(name=f"servo_mode{k + 1}")
-        for j, name in enumerate(arm.joints):
-            tendon.wrap_joint(name, 1.0 if j == k else 0.0)
-        spec.add_actuator(
-            name=f"servo_mode{k + 1}",
-            target=f"servo_mode{k + 1}",
-            trntype=mujoco.mjtTrn.mjTRN_TENDON,
-            dyntype=mujoco.mjtDyn.mjDYN_INTEGRATOR,  # act' = ctrl: the reference ramp
-            gaintype=mujoco.mjtGain.mjGAIN_FIXED,
-            biastype=mujoco.mjtBias.mjBIAS_AFFINE,
-            gainprm=[0.0] * 10,
-        )
-    for name in arm.joints:
+        act.actlimited = False
+    for i, name in enumerate(arm.joints):
         spec.joint(name).actgravcomp = True
+        # the joints' inertial coupling, a force decaying as the velocity servo's error does
+        spec.add_actuator(
+            name=f"coupling{i + 1}",
+            target=name,
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            dyntype=mujoco.mjtDyn.mjDYN_FILTEREXACT,
+            dynprm=[1.0] + [0.0] * 9,
+        )
     for body in spec.bodies:  # every body carried by an arm joint, the tool included
         b = body
         while b is not None and b.name != "world":
@@ -86,66 +85,79 @@ def filter_weights(n: int, alpha: float) -> tuple[float, np.ndarray]:
     return keep**n, alpha * keep ** np.arange(n - 1, -1, -1)
 
 
+@functools.lru_cache(maxsize=8)
+def _mean_acceleration_map(kp: float, kv: float, dt: float, nstep: int) -> np.ndarray:
+    """Row ``r`` with ``mean_k qdd(k dt) = r @ (e, e')(0)``, k < nstep, for the servo's error
+    ``e = q_ref - q`` under ``e'' = -kv e' - kp e`` (``qdd = kp e + kv e'`` on a ramp): the
+    acceleration the python servo would demand at the substeps' starts, averaged."""
+    step = scipy.linalg.expm(np.array([[0.0, 1.0], [-kp, -kv]]) * dt)
+    flow, total = np.eye(2), np.zeros((2, 2))
+    for _ in range(nstep):
+        total += flow
+        flow = step @ flow
+    return np.array([kp, kv]) @ total / nstep
+
+
 class ActuatorServo:
     """The servo of the module docstring on a model prepared by :func:`prepare_spec`."""
 
     def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, arm: ArmSpec, n: int):
         self.model, self.data, self.n = model, data, n
-        obj = mujoco.mjtObj
-        motors = [mujoco.mj_name2id(model, obj.mjOBJ_ACTUATOR, a) for a in arm.actuators]
-        if motors != list(range(n)):
+        obj = mujoco.mjtObj.mjOBJ_ACTUATOR
+        self._act = np.array([mujoco.mj_name2id(model, obj, a) for a in arm.actuators])
+        if np.any(self._act != np.arange(n)):
             raise RuntimeError("the arm's actuators must be the model's first n actuators")
-        names = [f"servo_mode{k + 1}" for k in range(n)]
-        self._modes = np.array([mujoco.mj_name2id(model, obj.mjOBJ_ACTUATOR, a) for a in names])
-        self._act = model.actuator_actadr[self._modes].copy()
-        tendons = [mujoco.mj_name2id(model, obj.mjOBJ_TENDON, a) for a in names]
-        self._wrap = np.array([model.tendon_adr[t] + np.arange(n) for t in tendons])  # [k, j]
-        joint_ids = [mujoco.mj_name2id(model, obj.mjOBJ_JOINT, j) for j in arm.joints]
-        if np.any(model.wrap_objid[self._wrap] != np.array(joint_ids)):
-            raise RuntimeError("the servo tendons must wrap the arm's joints in order")
+        self.actadr = model.actuator_actadr[:n].copy()
+        self._cpl = np.array([mujoco.mj_name2id(model, obj, f"coupling{i + 1}") for i in range(n)])
+        self._cpl_adr = model.actuator_actadr[self._cpl].copy()
         self._M = np.zeros((model.nv, model.nv))
-        self._V = np.eye(n)  # the present modes (columns)
-        self.diagonal_only = False  # M's diagonal alone: only to measure what M buys
+        self.coupling = True  # off only to measure what it buys (docs/performance.md)
 
-    def q_ref(self) -> np.ndarray:
-        """Where the position reference's ramp is now (the modes' integrator states)."""
-        return self._V @ self.data.act[self._act]
+    def set_reference(self, q_ref: np.ndarray, qd_ref: np.ndarray, mode: str) -> None:
+        """A new command: the ramp restarts at ``q_ref`` (position) and runs along ``qd_ref``."""
+        d = self.data
+        d.act[self.actadr] = q_ref if mode == "position" else 0.0
+        d.ctrl[: self.n] = qd_ref if mode == "position" else 0.0
 
     def set_gains(self, mode: str, kp: float, kv: float, q_ref, qd_ref, Ts: float) -> None:
-        """Modes, gains and reference for the coming tick, from the present state."""
+        """Gains and constant bias for the coming tick, from the present state."""
         m, d, n = self.model, self.data, self.n
         mujoco.mj_fullM(m, d, self._M)
         M = self._M[:n, :n]
+        mii = np.diag(M).copy()
         coriolis = d.qfrc_bias[:n] - d.qfrc_gravcomp[:n]  # gravity is MuJoCo's, live
-        if round(Ts / m.opt.timestep) == 1:  # one step a tick: the python servo's torque
+        # the joints' coupling through M (the off-diagonal part of M acc): the acceleration the
+        # servo's own linear error model (e'' = -kv e' - kp e) predicts from the tick start;
+        # velocity mode: acc = kv e'(0) exp(-kv t), exact in the coupling actuators' filter
+        # state; position mode: held at the tick's mean acceleration
+        ed0 = qd_ref - d.qvel[:n]
+        nstep = round(Ts / m.opt.timestep)
+        if nstep == 1:  # one step a tick: the python servo's torque itself, held for the step
             e0 = q_ref - d.qpos[:n] if mode == "position" else 0.0
-            self._explicit(M, coriolis, kp * e0 + kv * (qd_ref - d.qvel[:n]))
+            self._explicit(M, coriolis, kp * e0 + kv * ed0)
             return
-        if self.diagonal_only:
-            lam, V = np.diag(M).copy(), np.eye(n)
+        if mode == "position":
+            r = _mean_acceleration_map(kp, kv, m.opt.timestep, nstep)
+            acc = r[0] * (q_ref - d.qpos[:n]) + r[1] * ed0
         else:
-            lam, V = np.linalg.eigh(M)  # M = V diag(lam) V^T: the modes of the tick
-        self._V = V
-        m.wrap_prm[self._wrap] = V.T  # tendon k: length v_k . q
-        position = mode == "position"
-        modes = self._modes
-        m.actuator_gainprm[modes, 0] = kp * lam if position else 0.0
-        m.actuator_biasprm[modes, 0] = kv * lam * (V.T @ qd_ref)
-        m.actuator_biasprm[modes, 1] = -kp * lam if position else 0.0
-        m.actuator_biasprm[modes, 2] = -kv * lam
-        d.act[self._act] = V.T @ q_ref if position else 0.0
-        d.ctrl[modes] = V.T @ qd_ref if position else 0.0
-        m.actuator_biasprm[:n, 0] = coriolis
-        m.actuator_biasprm[:n, 2] = m.dof_damping[:n]
+            acc = kv * ed0
+        coupling = M @ acc - mii * acc if self.coupling else np.zeros(n)
+        d.act[self._cpl_adr] = coupling
+        d.ctrl[self._cpl] = coupling if mode == "position" else 0.0
+        if mode == "velocity" and kv > 0:
+            m.actuator_dynprm[self._cpl, 0] = 1.0 / kv
+        kv_m = kv * mii
+        m.actuator_gainprm[:n, 0] = kp * mii if mode == "position" else 0.0
+        m.actuator_biasprm[:n, 0] = kv_m * qd_ref + coriolis
+        m.actuator_biasprm[:n, 1] = -kp * mii if mode == "position" else 0.0
+        m.actuator_biasprm[:n, 2] = -kv_m + m.dof_damping[:n]
 
     def _explicit(self, M: np.ndarray, coriolis: np.ndarray, acc: np.ndarray) -> None:
         """A constant torque ``M acc + c + B qd``: with MuJoCo's implicit actuator damping a
         single-step tick started feed motions with a 12 % normal-force dip on 001's belt."""
-        m, d, n, modes = self.model, self.data, self.n, self._modes
-        m.actuator_gainprm[modes, 0] = 0.0
-        m.actuator_biasprm[modes, :3] = 0.0
-        d.act[self._act] = d.ctrl[modes] = 0.0
-        m.actuator_biasprm[:n, 2] = 0.0
+        m, d, n = self.model, self.data, self.n
+        d.act[self._cpl_adr] = d.ctrl[self._cpl] = 0.0
+        m.actuator_gainprm[:n, 0] = m.actuator_biasprm[:n, 1] = m.actuator_biasprm[:n, 2] = 0.0
         m.actuator_biasprm[:n, 0] = M @ acc + coriolis + m.dof_damping[:n] * d.qvel[:n]
 
 

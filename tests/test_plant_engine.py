@@ -3,7 +3,6 @@ scene hooks once per tick, determinism."""
 
 import math
 
-import mujoco
 import numpy as np
 import pytest
 
@@ -30,7 +29,7 @@ def tracking_rms(plant: Plant, servo: str, amp=0.05, hz=1.0, seconds=1.0) -> flo
     return float(np.sqrt(np.mean(np.square(errs))))
 
 
-# measured (docs/performance.md): python 2.6e-5 rad / 3.9e-3 rad/s, c 1.2e-5 rad / 4.9e-3 rad/s
+# measured (docs/performance.md): python 2.6e-5 rad / 3.9e-3 rad/s, c 1.8e-5 rad / 5.1e-3 rad/s
 @pytest.mark.parametrize("servo, bound", [("position", 1e-4), ("velocity", 1e-2)])
 def test_c_servo_tracks_a_sine_in_free_space_as_well_as_the_python_one(servo, bound):
     rms = {
@@ -41,31 +40,10 @@ def test_c_servo_tracks_a_sine_in_free_space_as_well_as_the_python_one(servo, bo
     assert rms["c"] < 2.0 * rms["python"]
 
 
-@pytest.mark.parametrize("mode", ["position", "velocity"])
-def test_modal_actuators_apply_the_python_servos_torque_at_the_tick_start(mode):
-    """sum_k v_k lam_k (kp e_k + kv e'_k) + Coriolis + gravity + damping = M acc + bias + B qd."""
-    plant = Plant(EmptyScene("sawyer"), PlantConfig(servo=mode))
-    m, d, n = plant.model, plant.data, plant.n
-    rng = np.random.default_rng(3)
-    d.qpos[:n] = plant.robot.q_home + rng.uniform(-0.3, 0.3, n)
-    d.qvel[:n] = rng.uniform(-1.0, 1.0, n)
-    mujoco.mj_forward(m, d)
-    q_ref, qd_ref = d.qpos[:n] + rng.uniform(-0.01, 0.01, n), rng.uniform(-1.0, 1.0, n)
-    kp, kv = 400.0, 40.0
-    plant._servo_c.set_gains(mode, kp, kv, q_ref, qd_ref, 0.02)
-    mujoco.mj_forward(m, d)
-    M = np.zeros((m.nv, m.nv))
-    mujoco.mj_fullM(m, d, M)
-    e = q_ref - d.qpos[:n] if mode == "position" else 0.0
-    acc = kp * e + kv * (qd_ref - d.qvel[:n])
-    expected = M[:n, :n] @ acc + d.qfrc_bias[:n] + m.dof_damping[:n] * d.qvel[:n]
-    np.testing.assert_allclose(d.qfrc_actuator[:n], expected, rtol=1e-9, atol=1e-9)
-
-
-def test_c_servo_with_the_mass_matrix_diagonal_alone_is_worse():
-    """The modes (M's eigenvectors) are what bring the velocity servo to the python one's."""
+def test_c_servo_without_the_coupling_actuators_is_worse():
+    """The inertial coupling term is what brings the velocity servo to the python one's."""
     plant = Plant(EmptyScene("sawyer"), PlantConfig(servo="velocity"))
-    plant._servo_c.diagonal_only = True
+    plant._servo_c.coupling = False
     assert tracking_rms(plant, "velocity") > 2 * tracking_rms(
         Plant(EmptyScene("sawyer"), PlantConfig(servo="velocity")), "velocity"
     )
