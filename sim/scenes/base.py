@@ -20,6 +20,10 @@ class Scene(Protocol):
     ``before_substep`` before every physics step (time-varying stiffness, moving workpieces, a
     simulated operator's wrench through ``xfrc_applied``) and ``extras`` at every control sample
     (scene readings such as a vision distance and normal, returned as float arrays).
+
+    The "c" plant engine (``PlantConfig.engine``, sim.plant_engine) calls hooks once per tick:
+    a scene's optional ``before_tick(model, data, times)`` (it may return per-substep writes,
+    e.g. ``mocap_path``), else ``before_substep`` once, held for the tick.
     """
 
     name: str
@@ -34,6 +38,14 @@ class Scene(Protocol):
     def before_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None: ...
 
     def extras(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]: ...
+
+
+def mocap_path(data: mujoco.MjData, index: int, poses) -> list:
+    """Mocap ``index`` along ``poses`` [(pos, quat), ...], one a substep: the writes a scene's
+    ``before_tick`` returns to the "c" plant engine (sim.plant_engine)."""
+    pos = np.array([p for p, _ in poses])
+    quat = np.array([q for _, q in poses])
+    return [(data.mocap_pos, index, pos), (data.mocap_quat, index, quat)]
 
 
 @register_scene("empty", config=None)

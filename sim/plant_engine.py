@@ -1,0 +1,248 @@
+"""The plant's "c" engine: the joint servo as MuJoCo actuators, a tick's substeps without Python.
+
+``PlantConfig.engine = "python"`` runs, for every physics step, the scene hook, the computed-
+torque servo (``mj_fullM``, ``M @ acc + bias``), ``mj_step``, the guard and the F/T filter in
+Python (``sim.plant``). This engine moves everything per substep into MuJoCo and sets it once
+per tick (``Ts``):
+
+- each arm actuator becomes a ``general`` actuator with an integrator state (``act``) and an
+  affine bias, ``force = gain act + b0 + b1 q + b2 qd`` at every physics step:
+  position mode ``gain = kp M_ii``, ``b = (kv M_ii qd_ref + c_i, -kp M_ii, -kv M_ii + B_i)``,
+  ``act`` starts at ``q_ref`` and integrates ``ctrl = qd_ff`` (the feed-forward ramp of the
+  python servo, the same Euler ramp); velocity mode ``gain = 0``,
+  ``b = (kv M_ii qd_cmd + c_i, 0, -kv M_ii + B_i)``.
+  ``M_ii`` is the mass matrix diagonal and ``c_i`` the Coriolis torque, both at the tick start;
+  ``B_i`` is the joint's viscous damping, compensated as the python servo does;
+- the joints' inertial coupling (the off-diagonal part of ``M acc``, with ``M`` at the tick
+  start) is a second actuator per joint whose force is its own filter state: the acceleration
+  is what the servo's linear error model predicts from the tick start, exactly
+  ``kv e'(0) exp(-kv t)`` in velocity mode (a ``filterexact`` state with time constant
+  ``1 / kv``), its mean over the tick's substeps in position mode (held). Without it the light
+  wrist joints of the Sawyer tracked a velocity sine 7x worse (docs/performance.md);
+- gravity is compensated by MuJoCo at every step: ``gravcomp = 1`` on every arm body with the
+  arm joints' ``actgravcomp`` (the force goes through the actuators, as a robot's servo);
+- the substeps run as ``mj_step`` calls that only copy the sensor data out (one C call,
+  ``mj_step(nstep=...)``, when the F/T filter is off), and the 73 Hz first-order filter is
+  applied to them in one vectorised pass, exact over the substeps (the same discrete filter).
+  ``mujoco.rollout`` does the copying in C but cost more per tick here (288 us against 245 us
+  for this loop on 20 polishing steps, docs/performance.md);
+- scene hooks run once per tick: a scene's ``before_tick(model, data, times)`` may return
+  per-substep writes (mocap poses, driven joints: a scripted moving workpiece stays exact,
+  see ``SubstepRunner.run``); a scene without it
+  has its ``before_substep`` called once, held for the tick (zero-order hold at ``Ts``).
+"""
+
+from __future__ import annotations
+
+import copy
+import functools
+import time
+
+import mujoco
+import numpy as np
+import scipy.linalg
+
+from sim.model import ArmSpec
+
+
+def prepare_spec(arm: ArmSpec) -> None:
+    """Turn the arm's torque motors into servo actuators and let MuJoCo compensate gravity."""
+    add_frame_sensors(arm)
+    spec, joints = arm.spec, set(arm.joints)
+    for name in arm.actuators:
+        act = spec.actuator(name)
+        act.dyntype = mujoco.mjtDyn.mjDYN_INTEGRATOR  # act' = ctrl: the reference ramp
+        act.gaintype = mujoco.mjtGain.mjGAIN_FIXED
+        act.biastype = mujoco.mjtBias.mjBIAS_AFFINE
+        act.gainprm[0] = 0.0
+        act.actlimited = False
+    for i, name in enumerate(arm.joints):
+        spec.joint(name).actgravcomp = True
+        # the joints' inertial coupling, a force decaying as the velocity servo's error does
+        spec.add_actuator(
+            name=f"coupling{i + 1}",
+            target=name,
+            trntype=mujoco.mjtTrn.mjTRN_JOINT,
+            dyntype=mujoco.mjtDyn.mjDYN_FILTEREXACT,
+            dynprm=[1.0] + [0.0] * 9,
+        )
+    for body in spec.bodies:  # every body carried by an arm joint, the tool included
+        b = body
+        while b is not None and b.name != "world":
+            if any(j.name in joints for j in b.joints):
+                body.gravcomp = 1.0
+                break
+            b = b.parent
+
+
+def filter_weights(n: int, alpha: float) -> tuple[float, np.ndarray]:
+    """``w_n = a0 w_0 + weights @ raw`` for ``w_{k+1} = w_k + alpha (raw_k - w_k)``, k < n."""
+    if alpha == 1.0:  # filter off: the last raw value
+        weights = np.zeros(n)
+        weights[-1] = 1.0
+        return 0.0, weights
+    keep = 1.0 - alpha
+    return keep**n, alpha * keep ** np.arange(n - 1, -1, -1)
+
+
+@functools.lru_cache(maxsize=8)
+def _mean_acceleration_map(kp: float, kv: float, dt: float, nstep: int) -> np.ndarray:
+    """Row ``r`` with ``mean_k qdd(k dt) = r @ (e, e')(0)``, k < nstep, for the servo's error
+    ``e = q_ref - q`` under ``e'' = -kv e' - kp e`` (``qdd = kp e + kv e'`` on a ramp): the
+    acceleration the python servo would demand at the substeps' starts, averaged."""
+    step = scipy.linalg.expm(np.array([[0.0, 1.0], [-kp, -kv]]) * dt)
+    flow, total = np.eye(2), np.zeros((2, 2))
+    for _ in range(nstep):
+        total += flow
+        flow = step @ flow
+    return np.array([kp, kv]) @ total / nstep
+
+
+class ActuatorServo:
+    """The servo of the module docstring on a model prepared by :func:`prepare_spec`."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, arm: ArmSpec, n: int):
+        self.model, self.data, self.n = model, data, n
+        obj = mujoco.mjtObj.mjOBJ_ACTUATOR
+        self._act = np.array([mujoco.mj_name2id(model, obj, a) for a in arm.actuators])
+        if np.any(self._act != np.arange(n)):
+            raise RuntimeError("the arm's actuators must be the model's first n actuators")
+        self.actadr = model.actuator_actadr[:n].copy()
+        self._cpl = np.array([mujoco.mj_name2id(model, obj, f"coupling{i + 1}") for i in range(n)])
+        self._cpl_adr = model.actuator_actadr[self._cpl].copy()
+        self._M = np.zeros((model.nv, model.nv))
+        self.coupling = True  # off only to measure what it buys (docs/performance.md)
+
+    def set_reference(self, q_ref: np.ndarray, qd_ref: np.ndarray, mode: str) -> None:
+        """A new command: the ramp restarts at ``q_ref`` (position) and runs along ``qd_ref``."""
+        d = self.data
+        d.act[self.actadr] = q_ref if mode == "position" else 0.0
+        d.ctrl[: self.n] = qd_ref if mode == "position" else 0.0
+
+    def set_gains(self, mode: str, kp: float, kv: float, q_ref, qd_ref, Ts: float) -> None:
+        """Gains and constant bias for the coming tick, from the present state."""
+        m, d, n = self.model, self.data, self.n
+        mujoco.mj_fullM(m, d, self._M)
+        M = self._M[:n, :n]
+        mii = np.diag(M).copy()
+        coriolis = d.qfrc_bias[:n] - d.qfrc_gravcomp[:n]  # gravity is MuJoCo's, live
+        # the joints' coupling through M (the off-diagonal part of M acc): the acceleration the
+        # servo's own linear error model (e'' = -kv e' - kp e) predicts from the tick start;
+        # velocity mode: acc = kv e'(0) exp(-kv t), exact in the coupling actuators' filter
+        # state; position mode: held at the tick's mean acceleration
+        ed0 = qd_ref - d.qvel[:n]
+        nstep = round(Ts / m.opt.timestep)
+        if nstep == 1:  # one step a tick: the python servo's torque itself, held for the step
+            e0 = q_ref - d.qpos[:n] if mode == "position" else 0.0
+            self._explicit(M, coriolis, kp * e0 + kv * ed0)
+            return
+        if mode == "position":
+            r = _mean_acceleration_map(kp, kv, m.opt.timestep, nstep)
+            acc = r[0] * (q_ref - d.qpos[:n]) + r[1] * ed0
+        else:
+            acc = kv * ed0
+        coupling = M @ acc - mii * acc if self.coupling else np.zeros(n)
+        d.act[self._cpl_adr] = coupling
+        d.ctrl[self._cpl] = coupling if mode == "position" else 0.0
+        if mode == "velocity" and kv > 0:
+            m.actuator_dynprm[self._cpl, 0] = 1.0 / kv
+        kv_m = kv * mii
+        m.actuator_gainprm[:n, 0] = kp * mii if mode == "position" else 0.0
+        m.actuator_biasprm[:n, 0] = kv_m * qd_ref + coriolis
+        m.actuator_biasprm[:n, 1] = -kp * mii if mode == "position" else 0.0
+        m.actuator_biasprm[:n, 2] = -kv_m + m.dof_damping[:n]
+
+    def _explicit(self, M: np.ndarray, coriolis: np.ndarray, acc: np.ndarray) -> None:
+        """A constant torque ``M acc + c + B qd``: with MuJoCo's implicit actuator damping a
+        single-step tick started feed motions with a 12 % normal-force dip on 001's belt."""
+        m, d, n = self.model, self.data, self.n
+        d.act[self._cpl_adr] = d.ctrl[self._cpl] = 0.0
+        m.actuator_gainprm[:n, 0] = m.actuator_biasprm[:n, 1] = m.actuator_biasprm[:n, 2] = 0.0
+        m.actuator_biasprm[:n, 0] = M @ acc + coriolis + m.dof_damping[:n] * d.qvel[:n]
+
+
+_FRAME_SENSORS = ("ft_xaxis", "ft_yaxis", "ft_zaxis", "tool_com")
+
+
+def add_frame_sensors(arm: ArmSpec) -> None:
+    """The F/T site's axes (world) and the tool COM in the site frame, for the weight tare."""
+    obj, sens = mujoco.mjtObj, mujoco.mjtSensor
+    axes = (sens.mjSENS_FRAMEXAXIS, sens.mjSENS_FRAMEYAXIS, sens.mjSENS_FRAMEZAXIS)
+    for name, kind in zip(_FRAME_SENSORS, axes, strict=False):
+        arm.spec.add_sensor(name=name, type=kind, objtype=obj.mjOBJ_SITE, objname=arm.ft_site)
+    arm.spec.add_sensor(
+        name="tool_com",
+        type=sens.mjSENS_FRAMEPOS,
+        objtype=obj.mjOBJ_BODY,  # the body's inertial frame: its COM
+        objname=arm.tool_body,
+        reftype=obj.mjOBJ_SITE,
+        refname=arm.ft_site,
+    )
+
+
+class SubstepRunner:
+    """``nstep`` physics steps with every step's sensor data copied out (one copy a step)."""
+
+    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, nstep: int, last_only: bool):
+        self.model, self.data, self.nstep = model, data, nstep
+        self.last_only = last_only  # no F/T filter: only the last step is read
+        self.sensordata = np.zeros((nstep, model.nsensordata))
+        adr = {
+            name: int(model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)])
+            for name in ("ft_force", "ft_torque", *_FRAME_SENSORS)
+        }
+        self._f, self._t, self._com = adr["ft_force"], adr["ft_torque"], adr["tool_com"]
+        self._axes = adr["ft_xaxis"]  # x, y, z axes follow each other: R's columns, 9 values
+        if [adr[a] - self._axes for a in _FRAME_SENSORS[:3]] != [0, 3, 6]:
+            raise RuntimeError("the F/T site's axis sensors must be consecutive")
+
+    def run(self, writes: list | None) -> None:
+        """The steps; ``writes`` ``[(array, index, values), ...]`` put ``values[k]`` into
+        ``array[index]`` before step ``k`` (a scene's scripted motion)."""
+        m, d, buf = self.model, self.data, self.sensordata
+        if writes is None and self.last_only:
+            mujoco.mj_step(m, d, nstep=self.nstep)  # one C call
+            buf[-1] = d.sensordata
+            return
+        if writes is None:
+            for k in range(self.nstep):
+                mujoco.mj_step(m, d)
+                buf[k] = d.sensordata
+            return
+        for k in range(self.nstep):
+            for array, index, values in writes:
+                array[index] = values[k]
+            mujoco.mj_step(m, d)
+            buf[k] = d.sensordata
+
+    def raw_wrenches(self, mass: float, gravity: np.ndarray) -> np.ndarray:
+        """``Plant._raw_wrench`` of every step at once, ``(nstep, 6)``."""
+        s = self.sensordata
+        g_site = s[:, self._axes : self._axes + 9].reshape(-1, 3, 3) @ gravity  # R^T g
+        f_weight = -mass * g_site
+        c = s[:, self._com : self._com + 3]
+        tau_weight = (
+            c[:, [1, 2, 0]] * f_weight[:, [2, 0, 1]] - c[:, [2, 0, 1]] * f_weight[:, [1, 2, 0]]
+        )
+        f, tau = s[:, self._f : self._f + 3], s[:, self._t : self._t + 3]
+        return -np.concatenate([f - f_weight, tau - tau_weight], axis=1)
+
+
+def scene_tick(scene, model, data, nstep: int):
+    """Run the scene's hook for a tick; the per-substep writes if it gives them."""
+    hook = getattr(scene, "before_tick", None)
+    if hook is None:
+        scene.before_substep(model, data)  # held for the tick
+        return None
+    times = data.time + model.opt.timestep * np.arange(nstep)
+    return hook(model, data, times)
+
+
+def physics_only_factor(model: mujoco.MjModel, data: mujoco.MjData, seconds: float) -> float:
+    """Simulated seconds per wall second of bare ``mj_step`` from ``data``'s state (on a copy,
+    actuator commands and gains held): the limit of any plant loop on this scene."""
+    d = copy.copy(data)
+    nstep = max(1, round(seconds / model.opt.timestep))
+    t0 = time.perf_counter()
+    mujoco.mj_step(model, d, nstep=nstep)
+    return nstep * model.opt.timestep / (time.perf_counter() - t0)
