@@ -62,9 +62,11 @@ class PlantConfig:
     # "build": the MuJoCo arm from the robot's DH table or Pinocchio model (sim.model);
     # "mjcf": the robot's own MJCF file as MuJoCo reads it (sim.model_mjcf)
     arm: str = "build"
-    # "c": servo as MuJoCo actuators, a tick's substeps without Python (sim.plant_engine);
-    # "python": the computed-torque servo and hooks in Python at every substep (the reference)
-    engine: str = "c"
+    # "python" (default): the computed-torque servo and hooks in Python at every substep, the
+    # reference the papers' figures were made with; "c": the servo as MuJoCo actuators, a tick's
+    # substeps without Python (sim.plant_engine), ~2.5x faster, opt-in until its servo matches
+    # the reference on 002's cooperative run (docs/performance.md)
+    engine: str = "python"
 
     def validate(self) -> PlantConfig:
         positive = ("Ts", "timestep", "bandwidth_hz", "damping_ratio", "velocity_gain")

@@ -42,10 +42,10 @@ def test_c_servo_tracks_a_sine_in_free_space_as_well_as_the_python_one(servo, bo
 
 def test_c_servo_without_the_coupling_actuators_is_worse():
     """The inertial coupling term is what brings the velocity servo to the python one's."""
-    plant = Plant(EmptyScene("sawyer"), PlantConfig(servo="velocity"))
+    plant = Plant(EmptyScene("sawyer"), PlantConfig(servo="velocity", engine="c"))
     plant._servo_c.coupling = False
     assert tracking_rms(plant, "velocity") > 2 * tracking_rms(
-        Plant(EmptyScene("sawyer"), PlantConfig(servo="velocity")), "velocity"
+        Plant(EmptyScene("sawyer"), PlantConfig(servo="velocity", engine="c")), "velocity"
     )
 
 
@@ -63,7 +63,7 @@ def test_c_engine_tares_the_tool_and_holds_still_at_rest():
 
 def test_moving_polishing_base_follows_its_path_at_every_substep():
     scene = make_scene("polishing", {"motion_amplitude": [0.01, 0.0, 0.0], "motion_hz": 2.0})
-    plant = Plant(scene, PlantConfig(servo="velocity"))
+    plant = Plant(scene, PlantConfig(servo="velocity", engine="c"))
     plant.apply(Command("velocity", np.zeros(plant.n)))
     plant.step()
     # the pose of the last substep, taken at t = Ts - timestep

@@ -90,7 +90,7 @@ def test_canvas_and_planes_are_where_003_puts_them():
     tip = d.site_xpos[mujoco.mj_name2id(m, mujoco.mjtObj.mjOBJ_SITE, "tip")]
     assert np.linalg.norm(tip - nozzle) == pytest.approx(0.25, abs=1e-12)
     assert len(plant.arm.actuators) == 6  # the 6th joint is kept; 003 drives five
-    assert m.nu == 12  # the "c" engine adds a coupling actuator per joint (sim.plant_engine)
+    assert m.nu == (12 if plant.config.engine == "c" else 6)  # "c": a coupling actuator per joint
 
 
 @pytest.mark.parametrize(

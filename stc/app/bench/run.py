@@ -163,7 +163,7 @@ def closed_loop_speed(seconds: float) -> dict:
         ctrl = SurfaceTreatment(plant.robot, params, make_resolver("pinv"), plant.config.Ts)
         result = run_loop(plant, ctrl, seconds)
         steps = result.ticks * plant.substeps
-        key = "" if engine == "c" else "_python"  # the default engine keeps the old keys
+        key = "" if engine == "python" else "_c"  # the default engine keeps the old keys
         out.update({f"sim_s{key}": result.sim_time_s, f"wall_s{key}": result.wall_time_s,
                     f"realtime_factor{key}": result.realtime_factor,
                     f"physics_steps_per_s{key}": steps / result.wall_time_s})  # fmt: skip
