@@ -20,6 +20,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+import scipy.linalg
 
 from stc.validate import real_option
 
@@ -76,7 +77,13 @@ def truncated_svd(
     m, k = M.shape
     if m == 0 or k == 0:
         return TruncatedSVD(np.zeros((m, 0)), np.zeros(0), np.zeros((0, k)), np.eye(k), np.zeros(0))
-    U, s, Vt = np.linalg.svd(M, full_matrices=full)
+    try:
+        U, s, Vt = np.linalg.svd(M, full_matrices=full)
+    except np.linalg.LinAlgError:
+        # LAPACK's divide-and-conquer (gesdd) can fail to converge on a finite, rank-deficient
+        # matrix (seen: a 27 x 39 working-set level of inequality draw 489, singular values
+        # 1 ... 2e-16); the QR-iteration driver gesvd answers it, slower but robust
+        U, s, Vt = scipy.linalg.svd(M, full_matrices=full, lapack_driver="gesvd")
     r = int(np.count_nonzero(s > threshold(s, rtol, scale))) if s[0] > 0 else 0
     Vt_null = Vt[r:] if full else np.zeros((0, k))
     return TruncatedSVD(U[:, :r], s[:r], Vt[:r], Vt_null, s)
