@@ -21,7 +21,13 @@ rounding left one) or else drop the working row whose multiplier has the wrong s
 negative first (:func:`solvers.lexicographic.to_drop`).
 
 The loop stops when no row is dropped; it is bounded (``max_iter`` steps), and a loop that hits
-the bound is :attr:`Status.MAX_ITER`, never an answer marked solved.
+the bound is :attr:`Status.MAX_ITER`, never an answer marked solved. In exact arithmetic each
+working set's answer is reached at most once (every step lowers the objectives
+lexicographically); a working set whose answer is reached a second time means that rounding
+decided a row's sign (a working row nearly dependent on its level's other rows, below the noise
+floor, on inequality draw 489 of ``deficient_linked``: dropped, then blocking, then dropped
+again). The loop then stops at once as :attr:`Status.FAILED`, naming the row, rather than
+circling until ``max_iter`` (docs/formulations.md, "Inequality rows").
 """
 
 from __future__ import annotations
@@ -98,6 +104,8 @@ def active_set_loop(levels, working, x, target, max_iter: int, who: str) -> Loop
     """
     steps: list = []
     extras: dict = {}
+    reached: dict[tuple, int] = {}  # the working sets whose answer x has stood at, and when
+    dropped: tuple[int, int] | None = None  # the last row dropped
     for iterations in range(1, max_iter + 1):
         goal, steps, extras = target(working)
         if goal is None or not np.all(np.isfinite(goal)):
@@ -114,12 +122,23 @@ def active_set_loop(levels, working, x, target, max_iter: int, who: str) -> Loop
         if add is not None:
             working[add[0]] = sorted([*working[add[0]], add[1]])
             continue
+        key = tuple(tuple(W) for W in working)
+        if key in reached:  # the answer of this working set again: cycling (module docstring)
+            row = "" if dropped is None else f"row {dropped[1]} of level {dropped[0]} "
+            message = (
+                f"{who} active set: cycling, the working sets of iteration {reached[key]} came "
+                f"back at iteration {iterations} ({row}dropped and blocking again: a sign "
+                "decided by rounding); no answer"
+            )
+            return LoopResult(Status.FAILED, x, working, [], iterations, message, extras)
+        reached[key] = iterations
         if callable(steps):
             steps = steps()
         drop = to_drop(levels, working, steps, x)
         if drop is None:
             return LoopResult(Status.SOLVED, x, working, steps, iterations, "", extras)
         working[drop[0]].remove(drop[1])
+        dropped = drop
     if callable(steps):
         steps = steps()
     message = (

@@ -381,7 +381,7 @@ class Status(enum.StrEnum):
     SOLVED = "solved"
     INFEASIBLE = "infeasible"  # a QP-native inequality set could not be met
     INACCURATE = "inaccurate"  # the backend answered but its answer failed the accuracy check
-    FAILED = "failed"  # the backend raised, returned nothing, or returned non-finite numbers
+    FAILED = "failed"  # the backend raised, returned nothing or non-finite numbers, or cycled
     DEGRADED = "degraded"  # higher levels solved, a lower level failed (x keeps the higher ones)
     MAX_ITER = "max_iter"  # an active-set loop hit its iteration bound before its conditions held
 

@@ -82,7 +82,10 @@ def truncated_svd(
     except np.linalg.LinAlgError:
         # LAPACK's divide-and-conquer (gesdd) can fail to converge on a finite, rank-deficient
         # matrix (seen: a 27 x 39 working-set level of inequality draw 489, singular values
-        # 1 ... 2e-16); the QR-iteration driver gesvd answers it, slower but robust
+        # 1 ... 2e-16); the QR-iteration driver gesvd answers it, slower but robust. A matrix
+        # with NaN or Inf keeps numpy's LinAlgError, which the resolvers report as a failure.
+        if not np.isfinite(M).all():
+            raise
         U, s, Vt = scipy.linalg.svd(M, full_matrices=full, lapack_driver="gesvd")
     r = int(np.count_nonzero(s > threshold(s, rtol, scale))) if s[0] > 0 else 0
     Vt_null = Vt[r:] if full else np.zeros((0, k))

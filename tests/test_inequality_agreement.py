@@ -18,7 +18,7 @@ from solvers.lexicographic import compressed_levels
 from solvers.pinv import PinvResolver
 from solvers.qp import available
 from solvers.registry import cascade_resolver, compiled_cascades
-from stc.hierarchy import Hierarchy, Level, Task
+from stc.hierarchy import Hierarchy, Level, Status, Task
 
 #: answered every draw of `stc equiv --profile inequality --draws 200`
 OTHERS = [b for b in ("quadprog", "qpsolvers:clarabel") if b in available()]
@@ -26,14 +26,29 @@ OTHERS = [b for b in ("quadprog", "qpsolvers:clarabel") if b in available()]
 #: the loop, docs/formulations.md): a refusal is allowed, a wrong answer is not
 REFUSING = [b for b in ("osqp", "piqp", "proxsuite") if b in available()]
 PINV = PinvResolver()
+#: the one draw of seeds 0-599 in every inequality profile the pinv's loop has no answer for
+#: (deficient_linked 489: it cycles on a row whose sign rounding decides, docs/formulations.md)
+CYCLING_DRAW = (489, "inequality:deficient_linked")
+
+
+def _pinv_reference(h):
+    """The pinv's answer, or None where it reports that it has none: a refusal is allowed (a
+    loop that cycles on rounding, module CYCLING_DRAW), an answer marked solved must be right."""
+    ref = PINV.solve(h)
+    if ref.found:
+        return ref
+    assert ref.status in (Status.FAILED, Status.MAX_ITER), ref.status
+    assert np.isnan(ref.x).all() and "active set" in ref.message, ref.message
+    return None
 
 
 @settings(max_examples=40, deadline=None)
 @given(seed=st.integers(0, 2**32 - 1), profile=st.sampled_from(INEQUALITY_PROFILES))
 def test_pinv_and_the_daqp_cascade_agree(seed, profile):
     h = draw_hierarchy(np.random.default_rng(seed), profile)
-    ref = PINV.solve(h)
-    assert ref.found, ref.message
+    ref = _pinv_reference(h)
+    if ref is None:
+        return
     for form in ("reduced", "frozen"):
         sol = cascade_resolver("daqp", form=form).solve(h)
         assert sol.found, sol.message
@@ -45,8 +60,9 @@ def test_pinv_and_the_daqp_cascade_agree(seed, profile):
 @given(seed=st.integers(0, 2**32 - 1), profile=st.sampled_from(INEQUALITY_PROFILES))
 def test_pinv_and_other_cascades_agree(seed, profile):
     h = draw_hierarchy(np.random.default_rng(seed), profile)
-    ref = PINV.solve(h)
-    assert ref.found, ref.message
+    ref = _pinv_reference(h)
+    if ref is None:
+        return
     for backend in OTHERS:
         sol = cascade_resolver(backend).solve(h)
         assert sol.found, f"{backend}: {sol.message}"
@@ -58,8 +74,9 @@ def test_pinv_and_other_cascades_agree(seed, profile):
 @given(seed=st.integers(0, 2**32 - 1), profile=st.sampled_from(INEQUALITY_PROFILES))
 def test_a_backend_that_refuses_a_draw_never_answers_it_wrongly(seed, profile):
     h = draw_hierarchy(np.random.default_rng(seed), profile)
-    ref = PINV.solve(h)
-    assert ref.found, ref.message
+    ref = _pinv_reference(h)
+    if ref is None:
+        return
     for backend in REFUSING:
         sol = cascade_resolver(backend).solve(h)
         if sol.found:
@@ -78,9 +95,24 @@ def test_no_step_improves_a_level_without_worsening_one_above(seed, profile):
     # an independent check of lexicographic optimality: random small steps from the answer
     # never lower a level's objective while every level above stays as good
     h = draw_hierarchy(np.random.default_rng(seed), profile)
-    x = PINV.solve(h).x
+    ref = _pinv_reference(h)
+    x = ref.x if ref is not None else cascade_resolver("daqp").solve(h).x
+    _assert_no_step_improves(h, x, seed)
+
+
+def _assert_no_step_improves(h, x, seed):
+    assert np.isfinite(x).all()
     levels = compressed_levels(h, PINV.rtol)
     f = [_level_objective(lv, x) for lv in levels]
+    # a level counts as "as good" at y within the rounding of its objective: relative where it
+    # is large, the square of its rows' rounding where it is met (an absolute 1e-13 let a step
+    # of 1e-7 that worsened a met level by ~1e-14 pass as neutral while its first-order gain
+    # at a level below, ~20 x 1e-7, counted as an improvement: a false alarm, seed 1157)
+    floor = [
+        (1e-12 * (np.linalg.norm(np.vstack([lv.E, lv.G])) * max(1.0, np.linalg.norm(x))
+                  + np.linalg.norm(np.concatenate([lv.e, lv.g])))) ** 2
+        for lv in levels
+    ]  # fmt: skip
     rng = np.random.default_rng(seed ^ 0x5EED)
     for _ in range(200):
         y = x + 1e-3 * rng.standard_normal(h.n) * rng.random()
@@ -88,8 +120,34 @@ def test_no_step_improves_a_level_without_worsening_one_above(seed, profile):
             fk = _level_objective(lv, y)
             if fk < f[k] - 1e-9 * (1.0 + f[k]):
                 raise AssertionError(f"level {k} improved from {f[k]} to {fk}")
-            if fk > f[k] + 1e-13 * (1.0 + f[k]):
+            if fk > f[k] * (1.0 + 1e-13) + floor[k]:
                 break  # this level got worse: the ones below may do anything
+
+
+@pytest.mark.parametrize("seed, profile", [(1157, "inequality:full_rank")])
+def test_lexicographic_check_on_a_draw_it_once_misjudged(seed, profile):
+    h = draw_hierarchy(np.random.default_rng(seed), profile)
+    x = PINV.solve(h).x
+    _assert_no_step_improves(h, x, seed)
+    # and the check still catches a point that is not the answer (a step back improves a level)
+    with pytest.raises(AssertionError, match="improved"):
+        _assert_no_step_improves(h, x + 1e-2 * np.random.default_rng(1).standard_normal(h.n), 1)
+
+
+def test_the_draw_the_pinv_cycles_on_is_refused_early_and_answered_by_the_cascades():
+    h = draw_hierarchy(np.random.default_rng(CYCLING_DRAW[0]), CYCLING_DRAW[1])
+    ref = PINV.solve(h)
+    # reported at the first repeat of a working set, not after max_iter (690) iterations
+    assert ref.status is Status.FAILED and np.isnan(ref.x).all()
+    assert "cycling" in ref.message and ref.extras["iterations"] < 100
+    # the same hierarchy without the truncation: the loop answers it
+    assert PinvResolver(rtol=0.0).solve(h).found
+    # the cascades answer it and agree (the lexicographic check of the hypothesis test above)
+    answers = [cascade_resolver(b).solve(h) for b in ("daqp", *OTHERS)]
+    assert all(a.found for a in answers), [a.message for a in answers]
+    for a in answers[1:]:
+        assert relative_disagreement(a.x, answers[0].x) <= 1e-9
+    _assert_no_step_improves(h, answers[0].x, CYCLING_DRAW[0])
 
 
 def test_the_inequality_profile_of_stc_equiv():

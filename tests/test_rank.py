@@ -4,6 +4,7 @@ driver does not converge on."""
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 from stc.rank import truncated_svd
 
@@ -26,3 +27,11 @@ def test_truncated_svd_answers_where_gesdd_does_not_converge():
         if full:  # the complement completes an orthonormal basis of the columns' space
             B = np.vstack([svd.Vt, svd.Vt_null])
             assert np.allclose(B @ B.T, np.eye(M.shape[1]), atol=1e-12)
+
+
+def test_a_non_finite_matrix_keeps_numpys_error():
+    # the resolvers catch LinAlgError and report the solve as failed (tests/faults)
+    bad = M.copy()
+    bad[3, 5] = np.nan
+    with pytest.raises(np.linalg.LinAlgError):
+        truncated_svd(bad, 0.0, 1.0)

@@ -13,6 +13,7 @@ from stc.codegen.stack_rows import log3_sx
 from stc.codegen.stack_tick import RTOL, CompiledStack, rows_disagreement
 from stc.errors import ConfigError, InputValueError, NotCompilable
 from stc.gains import GainParams, SwitchingGain
+from stc.hierarchy_check import verify
 from stc.measurement import Measurement
 from stc.robots import get_robot
 from stc.tasks import (
@@ -112,6 +113,14 @@ def test_compiled_rows_equal_the_python_rows(robot, make, tmp_path):
             if hasattr(b, "phi"):  # what the controller logs
                 np.testing.assert_allclose(a.phi, b.phi, rtol=1e-12, atol=1e-12)
     assert active > 0  # the switching rows were exercised, not only their zeros
+    # the compiled rows' objects, built without constructors, answer every resolver's reads
+    # (a missing has_inequalities or inequality failed the compiled daqp cascade in stc bench)
+    assert not h.has_inequalities and not any(lv.has_inequalities for lv in h.levels)
+    assert all(t.inequality is False for lv in h.levels for t in lv.tasks)
+    verify(h)
+    A, b, _ = h.stacked()
+    A_ref, b_ref, _ = ref.stacked()
+    assert A.shape == A_ref.shape and np.isfinite(A).all()
 
 
 def test_certificate_every_tick_and_a_stale_graph_caught(tmp_path, caplog):

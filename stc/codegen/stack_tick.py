@@ -75,21 +75,22 @@ def build_stack_function(stack: Stack, robot: Robot) -> tuple[ca.Function, list[
 # The compiled rows' Task, Level and Hierarchy are built without their constructors' checks:
 # the shapes are fixed by the graph (checked when it is built, and by every certificate), the
 # rows' finiteness is checked at every call, and the activations are the graph's 0.0 or 1.0.
+# The compiled rows have no inequality rows (switching='paper' rows are equalities).
 def _task(A: np.ndarray, b: np.ndarray, name: str, switching) -> Task:
     t = Task.__new__(Task)
-    t.A, t.b, t.name, t.switching = A, b, name, switching
+    t.A, t.b, t.name, t.switching, t.inequality = A, b, name, switching, False
     return t
 
 
 def _level(tasks: list[Task], name: str) -> Level:
     lv = Level.__new__(Level)
-    lv.tasks, lv.name = tasks, name
+    lv.tasks, lv.name, lv.has_inequalities = tasks, name, False
     return lv
 
 
 def _hierarchy(levels: list[Level], no_switching) -> Hierarchy:
     h = Hierarchy.__new__(Hierarchy)
-    h.levels, h._no_switching = levels, no_switching
+    h.levels, h._no_switching, h.has_inequalities = levels, no_switching, False
     return h
 
 
