@@ -63,6 +63,10 @@ class CascadeResolver:
         accuracy: acceptance tolerance of each QP answer; defaults to the backend's declared one.
         max_iter: bound of the active-set loop of a hierarchy with inequality rows
             (:mod:`solvers.cascade_inequality`); ``None``: by the rows, as the pinv's.
+        unit_rows: scale each kept row of a level's QP to unit norm by its own power of two
+            (:func:`solvers.cascade_kernel.unit_rows`) instead of one factor per level: the
+            equality cascade that polishes inequality rows sets it (at ``rtol = 0`` nothing
+            bounds the condition of a level's rows; the QPs are the same problems to the bit).
     """
 
     #: every form, the QP-native variant (every backend takes inequality rows), a hierarchy's
@@ -80,8 +84,10 @@ class CascadeResolver:
         qp_native: bool = False,
         accuracy: float | None = None,
         max_iter: int | None = None,
+        unit_rows: bool = False,
     ):
         rtol = check_rtol(rtol)
+        self.unit_rows = bool_option("resolver.unit_rows", unit_rows)
         if max_iter is not None:
             max_iter = int_option("resolver.max_iter", max_iter, 1)
         self.max_iter = max_iter
@@ -101,8 +107,10 @@ class CascadeResolver:
         self._states: dict[int, object] = {}  # one backend state per level: warm starts
         self._projector = ProjectorCascade(self) if form == "reduced" and not qp_native else None
         # the points of its active-set loop: this backend's equality cascade on the compressed
-        # rows, which the rank decision has already made (rtol = 0)
-        polisher = lambda: CascadeResolver(backend, 0.0, form, accuracy=self.accuracy)  # noqa: E731
+        # rows, which the rank decision has already made (rtol = 0), each QP row at unit norm
+        polisher = lambda: CascadeResolver(  # noqa: E731
+            backend, 0.0, form, accuracy=self.accuracy, unit_rows=True
+        )
         self._inequality = None if qp_native else InequalityCascade(self, polisher)
         if qp_native:  # this instance's capabilities
             self.capabilities = dataclasses.replace(self.capabilities, inequality_rows=False)
@@ -173,7 +181,7 @@ class CascadeResolver:
             x = lift(result.x)
             if self.form == "frozen" and svd.rank:
                 # 'A_j x = A_j x_j*' compressed by the rank decision, its rows at unit scale
-                C = svd.U.T @ A * unit_scale(svd.s[0])
+                C = problem.A[-svd.rank :] if self.unit_rows else svd.U.T @ A * unit_scale(svd.s[0])
                 frozen_C.append(C)
                 frozen_d.append(C @ x)
             Z = Z @ svd.Vt_null.T
@@ -222,16 +230,29 @@ class CascadeResolver:
             G, h = _unit_rows(G_all @ Z / var, h_all - G_all @ x)
             problem = QPProblem(P, q * var, *_no_rows(k), G, h)
             return problem, lambda u: x + Z @ (np.asarray(u) / var)
+        if self.unit_rows and svd.rank:  # one power of two per row (CascadeResolver)
+            row = np.array([unit_scale(v) for v in svd.s])
         if self.form == "reduced":
-            C = svd.U.T @ (A @ Z) * row
+            C = svd.U.T @ (A @ Z) * row[:, None] if self.unit_rows else svd.U.T @ (A @ Z) * row
             d = svd.U.T @ r * row
             var = unit_scale(np.abs(d).max())
             problem = QPProblem(np.eye(k), np.zeros(k), C, d * var, *_no_rows(k))
             return problem, lambda u: x + Z @ (np.asarray(u) / var)
         n = A.shape[1]
-        C = np.vstack([*frozen_C, svd.U.T @ A * row])
+        if self.unit_rows:
+            # the level's rows on the set the frozen rows above leave (x = x_{i-1} + Z z):
+            # S V^T Z^T x = U^T (b - A x_{i-1}) + S V^T Z^T x_{i-1}. Its rows Z V_r, orthogonal
+            # to each other and to the frozen rows above (their span is Z's complement), keep
+            # the stack's condition below 2; U_r^T A itself has the part outside Z, of size
+            # ||A|| / s_k against s_k inside: the stack's condition up to 1e5 at rtol = 0
+            SVZ = (svd.s[:, None] * svd.Vt) @ Z.T
+            C_level = SVZ * row[:, None]
+            d_level = (svd.U.T @ r + SVZ @ x) * row
+        else:
+            C_level, d_level = svd.U.T @ A * row, svd.U.T @ b * row
+        C = np.vstack([*frozen_C, C_level])
         # the level's optimal residual, compressed; every block at unit row scale
-        d = np.concatenate([*frozen_d, svd.U.T @ b * row])
+        d = np.concatenate([*frozen_d, d_level])
         var = unit_scale(np.abs(d).max())
         problem = QPProblem(np.eye(n), np.zeros(n), C, d * var, *_no_rows(n))
         return problem, lambda u: np.asarray(u) / var

@@ -134,6 +134,38 @@ def _equilibrate(C, d, s, thr, r):  # pragma: no cover - compiled
 
 
 @njit(cache=True)
+def unit_rows(C, d, r, alpha):  # pragma: no cover - compiled
+    """Rescale an equilibrated level QP (:func:`_equilibrate`) row by row: each of the ``r``
+    rows of ``C dx = d`` by the power of two that brings its norm to ``[0.5, 1)``, then the
+    variable again (``|d| < 1``); returns the new ``alpha``.
+
+    One factor per level keeps the rows' ratios, the condition of ``C`` (its rows are
+    orthogonal, ``W_r = S_r V_r^T``): ``s_max / s_min``, at most ``1 / rtol`` when ``rtol``
+    truncates. At ``rtol = 0`` (the working sets of inequality rows, nearly dependent rows
+    inverted as they are) it reaches 1e4-1e5, and the rows below 1e-4 of the largest fall under
+    the backends' absolute infeasibility tests (OSQP's and ProxQP's ``eps_prim_inf`` 1e-4, PIQP's
+    own): a feasible QP is called primal infeasible. Each row of an equality constraint may be
+    scaled by its own factor (the feasible set, the objective and the minimum-norm point are
+    kept): ``C`` becomes ``V_r^T`` up to powers of two, condition < 2, and the backend's
+    residual on each row measures ``dx`` along that row's direction to its tolerance.
+    """
+    d_max = 0.0
+    for k in range(r):
+        nrm = 0.0
+        for q in range(C.shape[1]):
+            nrm += C[k, q] * C[k, q]
+        c = unit_scale(np.sqrt(nrm))
+        for q in range(C.shape[1]):
+            C[k, q] *= c
+        d[k] *= c
+        d_max = max(d_max, abs(d[k]))
+    var = unit_scale(d_max)
+    for k in range(r):
+        d[k] *= var
+    return alpha / var
+
+
+@njit(cache=True)
 def _measure_and_lift(x, x_new, mats, P, q, C, d, u, y, with_dual, alpha):  # pragma: no cover
     """``(finite, eq, dual)`` of the answer ``u`` of ``min 1/2 u^T P u + q^T u, C u = d`` (the
     level's equilibrated QP), and ``x_new = x + N_{i-1} alpha u`` (the level's step ``dx =
@@ -188,4 +220,4 @@ def finish(A, b, offsets, x, x_new, mats, P, q, Cp, dp, dx, y, wd, alpha):  # pr
 
 
 # pinv's rotations and check's metric are compiled into these: recompile when they change
-track((_level, _equilibrate, _measure_and_lift, step, finish), pinv_kernel, kkt)
+track((_level, _equilibrate, unit_rows, _measure_and_lift, step, finish), pinv_kernel, kkt)

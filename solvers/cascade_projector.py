@@ -23,7 +23,10 @@ tick for a given shape: ``P = I`` and ``q = 0`` read-only (a backend may skip re
 ``A``, ``b`` views of the level's own preallocated buffers. ``A`` and ``b`` are the level's
 rows equilibrated to order 1 (:func:`solvers.cascade_kernel._equilibrate`; the answer ``u`` is
 lifted as ``dx = alpha u``), so that a backend's absolute tolerances, and the acceptance test,
-are relative to the level's own scale.
+are relative to the level's own scale. A resolver with ``unit_rows`` (the polish of inequality
+rows, at ``rtol = 0``) then scales each row by its own power of two
+(:func:`solvers.cascade_kernel.unit_rows`), so that the condition of ``A`` stays below 2 where
+no truncation bounds it.
 """
 
 from __future__ import annotations
@@ -32,7 +35,7 @@ import time
 
 import numpy as np
 
-from solvers.cascade_kernel import finish, step
+from solvers.cascade_kernel import finish, step, unit_rows
 from solvers.qp.base import Accuracy, QPProblem, QPResult, check, judge
 from stc.hierarchy import Hierarchy, Solution, Status
 from stc.rank import NOISE_FLOOR
@@ -160,6 +163,8 @@ class ProjectorCascade:
             free -= r
             if r == 0:  # nothing above the noise floor: no QP to solve
                 continue
+            if owner.unit_rows:  # each row at unit norm (rtol = 0 bounds no condition)
+                alpha = unit_rows(C, d, r, alpha)
             prob = buf.problem(i, r)
             result, states[i] = backend.solve(prob, states.get(i))
             answer = _answer(prob, result, tol)
