@@ -24,7 +24,10 @@ decide the *active sets* and the answer is made exact by the active-set loop of
 :mod:`solvers.pinv_active_set`, started from the native answer with the rows it meets with
 equality or violates as the working sets: each point of the loop is the resolver's own equality
 cascade (``rtol = 0`` on the compressed rows, the form of the resolver) on the hierarchy with
-the working rows as equality rows at their level. It usually ends at once: the native active
+the working rows as equality rows at their level, each row of its QPs at unit norm
+(``unit_rows``: nearly dependent working rows are inverted as they are, and scaled by one factor
+per level their condition reached 2.8e4, which the ADMM and interior-point backends' absolute
+infeasibility tests called primal infeasible). It usually ends at once: the native active
 sets are the optimal ones and the polished answer meets every row outside them, violates none
 inside them the wrong way (``w >= 0``) and gives their multipliers the right sign
 (:func:`solvers.lexicographic.to_drop`, from the SVDs of the same rows). When it does not, rows
