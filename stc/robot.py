@@ -21,7 +21,9 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
+from stc import robot_cache as cache
 from stc.errors import RobotModelError
+from stc.robot_cache import KinematicsCache
 from stc.rotations import is_rigid, rpy_from_quat, tool_state_into
 from stc.validate import as_finite
 
@@ -129,8 +131,13 @@ class Robot:
     ``flange @ tool``; every other frame of the Pinocchio model is reachable by its name
     (``frames`` lists them; the DH model has one frame per joint, named after it). Jacobians
     have rows ``[linear; angular]``. One Pinocchio ``Data`` is reused (``model`` and ``data``
-    are public, for dynamics); each call recomputes the kinematics, which is cheaper in
-    Pinocchio than the Python-side check of a cache.
+    are public, for dynamics).
+
+    Kinematics cache (``kinematics_cache``, on by default; :mod:`stc.robot_cache`): the
+    answers of the kinematics calls at the last configuration are kept, so that the tasks of
+    a tick, each asking for its frame's pose, Jacobians and drift, share one Pinocchio pass per
+    answer. A cached answer is the very array the call computed (bitwise what it computes
+    again), read-only; with the cache off every call computes and returns a fresh array.
 
     Args:
         name: robot name used in messages.
@@ -338,18 +345,41 @@ class Robot:
         self.frames = tuple(self._fid)
         self._tool_id = self._fid["tool"]
         self._symbolic: dict[str, SymbolicKinematics] = {}
+        self._cache = KinematicsCache()
+
+    @property
+    def kinematics_cache(self) -> bool:
+        """Whether the kinematics answers at the last configuration are kept (default True;
+        ``False`` computes every call, as for a benchmark of the cache's effect)."""
+        return self._cache.enabled
+
+    @kinematics_cache.setter
+    def kinematics_cache(self, on: bool) -> None:
+        self._cache.enable(bool(on))
+
+    def clear_kinematics_cache(self) -> None:
+        """Forget the kept answers: needed only after changing ``model`` in place (frame
+        placements, joint placements), which the cache cannot see."""
+        self._cache.clear()
+
+    def _vector(self, field: str, v) -> np.ndarray:
+        """``v`` as a finite float64 ``(n,)`` array, typed errors naming ``field``."""
+        # The validation costs more than the kinematics, hence the fast path for the usual
+        # finite float64 (n,) array; anything else goes through as_finite for its typed errors.
+        if (
+            type(v) is np.ndarray
+            and v.shape == (self.n,)
+            and v.dtype == np.float64
+            and math.isfinite(v.sum())
+        ):
+            return v
+        return as_finite(field, v, shape=(self.n,))
 
     def _forward(self, q) -> None:
         """Validate ``q`` and run kinematics and joint Jacobians (under 1 us in Pinocchio)."""
-        # The validation costs more than the kinematics, hence the fast path for the usual
-        # finite float64 (n,) array; anything else goes through as_finite for its typed errors.
-        if not (
-            type(q) is np.ndarray
-            and q.shape == (self.n,)
-            and q.dtype == np.float64
-            and math.isfinite(q.sum())
-        ):
-            q = as_finite("q", q, shape=(self.n,))
+        self._run(self._vector("q", q))
+
+    def _run(self, q: np.ndarray) -> None:
         pin.computeJointJacobians(self.model, self.data, q)
         pin.updateFramePlacements(self.model, self.data)
 
@@ -372,8 +402,12 @@ class Robot:
     def fk(self, q, frame: str = "tool") -> np.ndarray:
         """Pose (4x4) of ``frame`` (any name in ``frames``) in the base (world) frame."""
         fid = self.frame_id(frame)
-        self._forward(q)
-        return self.data.oMf[fid].homogeneous
+        q = self._vector("q", q)
+        memo = self._cache.at(q)
+        if (hit := cache.get(memo, ("fk", fid))) is not None:
+            return hit
+        self._run(q)
+        return cache.keep(memo, ("fk", fid), self.data.oMf[fid].homogeneous)
 
     def frame_pose(self, q, frame: str) -> np.ndarray:
         """Pose (4x4) of the frame ``frame`` in the world frame (= :meth:`fk`)."""
@@ -382,8 +416,12 @@ class Robot:
     def position(self, q, frame: str = "tool") -> np.ndarray:
         """Origin of ``frame`` (default the tool tip) in the base frame, ``(3,)``."""
         fid = self.frame_id(frame)
-        self._forward(q)
-        return self.data.oMf[fid].translation.copy()
+        q = self._vector("q", q)
+        memo = self._cache.at(q)
+        if (hit := cache.get(memo, ("position", fid))) is not None:
+            return hit
+        self._run(q)
+        return cache.keep(memo, ("position", fid), self.data.oMf[fid].translation.copy())
 
     def _rpy(self, fid: int) -> np.ndarray:
         # Python floats: arithmetic on numpy scalars costs several times more, same IEEE results
@@ -393,14 +431,23 @@ class Robot:
     def rpy(self, q, frame: str = "tool") -> np.ndarray:
         """Roll-pitch-yaw of ``frame`` (default the tool), via its quaternion as in 000."""
         fid = self.frame_id(frame)
-        self._forward(q)
-        return self._rpy(fid)
+        q = self._vector("q", q)
+        memo = self._cache.at(q)
+        if (hit := cache.get(memo, ("rpy", fid))) is not None:
+            return hit
+        self._run(q)
+        return cache.keep(memo, ("rpy", fid), self._rpy(fid))
 
     def pose(self, q, frame: str = "tool") -> np.ndarray:
         """``p = [x, y, z, roll, pitch, yaw]`` of ``frame`` (000's pose vector of the tool)."""
         fid = self.frame_id(frame)
-        self._forward(q)
-        return np.concatenate([self.data.oMf[fid].translation, self._rpy(fid)])
+        q = self._vector("q", q)
+        memo = self._cache.at(q)
+        if (hit := cache.get(memo, ("pose", fid))) is not None:
+            return hit
+        self._run(q)
+        p = np.concatenate([self.data.oMf[fid].translation, self._rpy(fid)])
+        return cache.keep(memo, ("pose", fid), p)
 
     def jacobian(self, q, frame: str = "world") -> np.ndarray:
         """Geometric Jacobian ``(6, n)`` of the tool point, rows ``[linear; angular]``.
@@ -409,8 +456,7 @@ class Robot:
         tool-frame axes (LOCAL), the ``J_n`` of 000. Other frames: :meth:`frame_jacobian`.
         """
         ref = _REFERENCE[self._check_frame(frame, self.JACOBIAN_FRAMES)]
-        self._forward(q)
-        return pin.getFrameJacobian(self.model, self.data, self._tool_id, ref)
+        return self._jacobian(self._vector("q", q), self._tool_id, ref)
 
     def frame_jacobian(self, q, frame: str, reference: str = "world") -> np.ndarray:
         """Geometric Jacobian ``(6, n)`` of ``frame``, rows ``[linear; angular]``.
@@ -424,8 +470,17 @@ class Robot:
                 f"unknown Jacobian reference {reference!r}; valid: {', '.join(_FRAME_REFERENCE)}"
             )
         fid = self.frame_id(frame)
-        self._forward(q)
-        return pin.getFrameJacobian(self.model, self.data, fid, ref)
+        return self._jacobian(self._vector("q", q), fid, ref)
+
+    def _jacobian(self, q: np.ndarray, fid: int, ref) -> np.ndarray:
+        # one entry for jacobian and frame_jacobian: the same Pinocchio call
+        memo = self._cache.at(q)
+        if (hit := cache.get(memo, ("J", fid, ref))) is not None:
+            return hit
+        self._run(q)
+        return cache.keep(
+            memo, ("J", fid, ref), pin.getFrameJacobian(self.model, self.data, fid, ref)
+        )
 
     def frame_jdot_qd(self, q, qd, frame: str) -> np.ndarray:
         """``Jdot qd`` ``(6,)`` of the world-aligned Jacobian of ``frame`` (exact, not a
@@ -433,11 +488,18 @@ class Robot:
         ``d/dt (J qd) = J qdd + frame_jdot_qd(q, qd)`` (linear rows: the classical acceleration
         of the frame origin; angular rows: the angular acceleration, world axes)."""
         fid = self.frame_id(frame)
-        q = as_finite("q", q, shape=(self.n,))
-        qd = as_finite("qd", qd, shape=(self.n,))
+        q = self._vector("q", q)
+        qd = self._vector("qd", qd)
+        memo = self._cache.at(q)
+        key = ("jdot", fid, qd.tobytes()) if memo is not None else None
+        if memo is not None and (hit := cache.get(memo, key)) is not None:
+            return hit
         pin.forwardKinematics(self.model, self.data, q, qd, np.zeros(self.n))
         acc = pin.getFrameClassicalAcceleration(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
-        return acc.vector.copy()
+        if memo is not None:  # the last qd only: a loop over qd at one q stays bounded
+            for old in [k for k in memo if k[0] == "jdot" and k[1] == fid]:
+                del memo[old]
+        return cache.keep(memo, key, acc.vector.copy())
 
     def analytic_jacobian(self, q, frame: str = "tool") -> np.ndarray:
         """``J = T J_n`` (000 pseudo-code): d[x y z roll pitch yaw]/dt = J qd, of ``frame``.
@@ -458,17 +520,23 @@ class Robot:
         return self._state(q, self.frame_id(frame))
 
     def _state(self, q, fid: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        self._forward(q)
+        q = self._vector("q", q)
+        memo = self._cache.at(q)
+        if (hit := cache.get(memo, ("state", fid))) is not None:
+            return hit
+        self._run(q)
         Jn = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL)
         oMf = self.data.oMf[fid]
         J, pose = np.empty((6, self.n)), np.empty(6)
         quat = pin.Quaternion(oMf.rotation).coeffs()
         tool_state_into(oMf.rotation, oMf.translation, quat, Jn, J, pose)  # stc.rotations
-        return Jn, J, pose
+        return cache.keep(memo, ("state", fid), (Jn, J, pose))
 
     def joint_origins(self, q) -> np.ndarray:
         """Origins of DH frames 0..n (base, each joint axis, flange), ``(n + 1, 3)``; for a
-        model, the origins of its joint frames and of the flange."""
+        model, the origins of its joint frames and of the flange. Never from the cache: it
+        always runs the kinematics, so ``data`` (``oMi``, ``oMf``) holds those at ``q`` after
+        it (003's link points read the joint axes there)."""
         self._forward(q)
         pts = [self.data.oMi[j].translation for j in range(1, self.n + 1)]
         return np.array([*pts, self.data.oMf[self._fid["flange"]].translation])
