@@ -84,13 +84,17 @@ def _mask(mask) -> np.ndarray:
     return arr.astype(bool)
 
 
-def _rigid(field: str, T) -> np.ndarray:
+def _rigid(field: str, T, checked: bytes | None = None) -> tuple[np.ndarray, bytes]:
+    """``T`` checked as a finite rigid transform, and its rotation block's bytes. A rotation
+    block of the same bytes as ``checked`` (one that passed before) is not checked again: a
+    trajectory's targets share one orientation, and ``is_rotation`` is most of the cost."""
     T = as_finite(field, T, shape=(4, 4))
-    if not is_rotation(T[:3, :3]):
+    R = T[:3, :3].tobytes()
+    if R != checked and not is_rotation(T[:3, :3]):
         raise InputValueError(f"{field}: the rotation block is not a rotation matrix")
-    if not np.array_equal(T[3], [0.0, 0.0, 0.0, 1.0]):
+    if T[3].tolist() != [0.0, 0.0, 0.0, 1.0]:  # == as np.array_equal: -0.0 == 0.0
         raise InputValueError(f"{field}: last row must be [0, 0, 0, 1], got {T[3].tolist()}")
-    return T
+    return T, R
 
 
 class FrameTask(TaskBase):
@@ -196,6 +200,7 @@ class FrameTask(TaskBase):
         self.mask = _mask(mask)
         self.rows = np.flatnonzero(self.mask)
         self.target: np.ndarray | None = None
+        self._checked_rotation: bytes | None = None  # of the last target (_rigid)
         self.v_ref, self.a_ref = _no_rate(), _no_rate()
         self.pose: np.ndarray | None = None  # the last compute's pose (4x4 or 6) and error
         self.e: np.ndarray | None = None
@@ -219,7 +224,8 @@ class FrameTask(TaskBase):
         if self.orientation == "rpy":
             self.target = as_finite(field, pose, shape=(6,)).copy()
         else:
-            self.target = _rigid(field, pose).copy()
+            T, self._checked_rotation = _rigid(field, pose, self._checked_rotation)
+            self.target = T.copy()
         if backward:
             return
         self.v_ref = _no_rate() if velocity is None else as_finite("velocity", velocity, shape=(6,))
