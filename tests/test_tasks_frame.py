@@ -9,7 +9,7 @@ import math
 import numpy as np
 import pytest
 
-from stc.errors import InputTypeError, InputValueError, ShapeError, StateError
+from stc.errors import InputTypeError, InputValueError, NonFiniteError, ShapeError, StateError
 from stc.filters import BackwardDifference
 from stc.measurement import Measurement
 from stc.robots import get_robot
@@ -236,3 +236,35 @@ def test_absent_rates_add_nothing_down_to_the_sign_of_zero():
     want = 3.0 * e - 2.0 * v - np.zeros(3)
     assert np.array_equal(np.signbit(got), np.signbit(want)) and np.array_equal(got, want)
     assert np.signbit(task.v_ref).all() and not task.v_ref.any()
+
+
+def test_set_target_checks_every_new_rotation_and_the_last_row(panda):
+    T = panda.frame_pose(panda.q_home, "tool").copy()
+    task = FrameTask("tool", 2.0, 1.0, target=T)
+    sheared = T.copy()
+    sheared[0, 1] += 1e-3  # not orthonormal
+    with pytest.raises(InputValueError, match="target: the rotation block is not a rotation"):
+        task.set_target(sheared)
+    mirrored = T.copy()
+    mirrored[:3, 0] *= -1.0  # orthonormal, det = -1
+    with pytest.raises(InputValueError, match="not a rotation matrix"):
+        task.set_target(mirrored)
+    bad_row = T.copy()
+    bad_row[3, 0] = 1e-12
+    with pytest.raises(InputValueError, match=r"last row must be \[0, 0, 0, 1\]"):
+        task.set_target(bad_row)
+    nan = T.copy()
+    nan[1, 3] = np.nan
+    with pytest.raises(NonFiniteError):
+        task.set_target(nan)
+    with pytest.raises(ShapeError):
+        task.set_target(T[:3])
+    moved = T.copy()
+    moved[:3, 3] += 0.01  # the same rotation (passed before), a new position: accepted
+    task.set_target(moved)
+    assert np.array_equal(task.target, moved) and task.target is not moved
+    neg_zero = moved.copy()
+    neg_zero[3, :3] = -0.0  # -0.0 == 0.0 in the last row, as np.array_equal has it
+    task.set_target(neg_zero)
+    with pytest.raises(InputValueError, match="not a rotation matrix"):
+        task.set_target(sheared)  # a failed check is never remembered as passed
