@@ -346,6 +346,7 @@ class Robot:
         self._tool_id = self._fid["tool"]
         self._symbolic: dict[str, SymbolicKinematics] = {}
         self._cache = KinematicsCache()
+        self._kin_data, self._drift_data = model.createData(), model.createData()  # the cache's
 
     @property
     def kinematics_cache(self) -> bool:
@@ -379,9 +380,22 @@ class Robot:
         """Validate ``q`` and run kinematics and joint Jacobians (under 1 us in Pinocchio)."""
         self._run(self._vector("q", q))
 
-    def _run(self, q: np.ndarray) -> None:
-        pin.computeJointJacobians(self.model, self.data, q)
-        pin.updateFramePlacements(self.model, self.data)
+    def _run(self, q: np.ndarray, data=None) -> None:
+        data = self.data if data is None else data
+        pin.computeJointJacobians(self.model, data, q)
+        pin.updateFramePlacements(self.model, data)
+
+    def _pass(self, q: np.ndarray, memo: dict | None):
+        """The ``Data`` holding the kinematics at ``q``: with the cache off, ``data`` after a
+        pass (as every call did before the cache); with it on, the cache's own ``Data``, after
+        one pass per configuration (no one else writes it, so it still holds ``q``'s)."""
+        if memo is None:
+            self._run(q)
+            return self.data
+        if not self._cache.passed:
+            self._run(q, self._kin_data)
+            self._cache.passed = True
+        return self._kin_data
 
     @staticmethod
     def _check_frame(frame: str, valid: Sequence[str]) -> str:
@@ -406,8 +420,8 @@ class Robot:
         memo = self._cache.at(q)
         if (hit := cache.get(memo, ("fk", fid))) is not None:
             return hit
-        self._run(q)
-        return cache.keep(memo, ("fk", fid), self.data.oMf[fid].homogeneous)
+        data = self._pass(q, memo)
+        return cache.keep(memo, ("fk", fid), data.oMf[fid].homogeneous)
 
     def frame_pose(self, q, frame: str) -> np.ndarray:
         """Pose (4x4) of the frame ``frame`` in the world frame (= :meth:`fk`)."""
@@ -420,12 +434,13 @@ class Robot:
         memo = self._cache.at(q)
         if (hit := cache.get(memo, ("position", fid))) is not None:
             return hit
-        self._run(q)
-        return cache.keep(memo, ("position", fid), self.data.oMf[fid].translation.copy())
+        data = self._pass(q, memo)
+        return cache.keep(memo, ("position", fid), data.oMf[fid].translation.copy())
 
-    def _rpy(self, fid: int) -> np.ndarray:
+    @staticmethod
+    def _rpy(data, fid: int) -> np.ndarray:
         # Python floats: arithmetic on numpy scalars costs several times more, same IEEE results
-        quat = pin.Quaternion(self.data.oMf[fid].rotation).coeffs()
+        quat = pin.Quaternion(data.oMf[fid].rotation).coeffs()
         return rpy_from_quat(*quat.tolist())
 
     def rpy(self, q, frame: str = "tool") -> np.ndarray:
@@ -435,8 +450,8 @@ class Robot:
         memo = self._cache.at(q)
         if (hit := cache.get(memo, ("rpy", fid))) is not None:
             return hit
-        self._run(q)
-        return cache.keep(memo, ("rpy", fid), self._rpy(fid))
+        data = self._pass(q, memo)
+        return cache.keep(memo, ("rpy", fid), self._rpy(data, fid))
 
     def pose(self, q, frame: str = "tool") -> np.ndarray:
         """``p = [x, y, z, roll, pitch, yaw]`` of ``frame`` (000's pose vector of the tool)."""
@@ -445,8 +460,8 @@ class Robot:
         memo = self._cache.at(q)
         if (hit := cache.get(memo, ("pose", fid))) is not None:
             return hit
-        self._run(q)
-        p = np.concatenate([self.data.oMf[fid].translation, self._rpy(fid)])
+        data = self._pass(q, memo)
+        p = np.concatenate([data.oMf[fid].translation, self._rpy(data, fid)])
         return cache.keep(memo, ("pose", fid), p)
 
     def jacobian(self, q, frame: str = "world") -> np.ndarray:
@@ -477,10 +492,8 @@ class Robot:
         memo = self._cache.at(q)
         if (hit := cache.get(memo, ("J", fid, ref))) is not None:
             return hit
-        self._run(q)
-        return cache.keep(
-            memo, ("J", fid, ref), pin.getFrameJacobian(self.model, self.data, fid, ref)
-        )
+        data = self._pass(q, memo)
+        return cache.keep(memo, ("J", fid, ref), pin.getFrameJacobian(self.model, data, fid, ref))
 
     def frame_jdot_qd(self, q, qd, frame: str) -> np.ndarray:
         """``Jdot qd`` ``(6,)`` of the world-aligned Jacobian of ``frame`` (exact, not a
@@ -494,8 +507,9 @@ class Robot:
         key = ("jdot", fid, qd.tobytes()) if memo is not None else None
         if memo is not None and (hit := cache.get(memo, key)) is not None:
             return hit
-        pin.forwardKinematics(self.model, self.data, q, qd, np.zeros(self.n))
-        acc = pin.getFrameClassicalAcceleration(self.model, self.data, fid, pin.LOCAL_WORLD_ALIGNED)
+        data = self.data if memo is None else self._drift_data  # its own: kin_data keeps q's
+        pin.forwardKinematics(self.model, data, q, qd, np.zeros(self.n))
+        acc = pin.getFrameClassicalAcceleration(self.model, data, fid, pin.LOCAL_WORLD_ALIGNED)
         if memo is not None:  # the last qd only: a loop over qd at one q stays bounded
             for old in [k for k in memo if k[0] == "jdot" and k[1] == fid]:
                 del memo[old]
@@ -524,9 +538,9 @@ class Robot:
         memo = self._cache.at(q)
         if (hit := cache.get(memo, ("state", fid))) is not None:
             return hit
-        self._run(q)
-        Jn = pin.getFrameJacobian(self.model, self.data, fid, pin.LOCAL)
-        oMf = self.data.oMf[fid]
+        data = self._pass(q, memo)
+        Jn = pin.getFrameJacobian(self.model, data, fid, pin.LOCAL)
+        oMf = data.oMf[fid]
         J, pose = np.empty((6, self.n)), np.empty(6)
         quat = pin.Quaternion(oMf.rotation).coeffs()
         tool_state_into(oMf.rotation, oMf.translation, quat, Jn, J, pose)  # stc.rotations

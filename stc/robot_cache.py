@@ -37,12 +37,13 @@ def _frozen(a: np.ndarray) -> np.ndarray:
 class KinematicsCache:
     """Answers at one configuration (module docstring). ``enabled`` False keeps nothing."""
 
-    __slots__ = ("enabled", "_q", "_entries")
+    __slots__ = ("enabled", "passed", "_q", "_entries")
 
     def __init__(self, enabled: bool = True):
         self.enabled = enabled
         self._q: bytes | None = None
         self._entries: dict[Hashable, object] = {}
+        self.passed = False  # the owner's Data holds the kinematics at _q
 
     def enable(self, on: bool) -> None:
         """Switch the cache on or off (either way, forget what it holds)."""
@@ -50,7 +51,7 @@ class KinematicsCache:
         self.clear()
 
     def clear(self) -> None:
-        self._q, self._entries = None, {}
+        self._q, self._entries, self.passed = None, {}, False
 
     def at(self, q: np.ndarray) -> dict | None:
         """The entries of the configuration ``q`` (a validated float64 array), emptied first
@@ -59,7 +60,7 @@ class KinematicsCache:
             return None
         key = q.tobytes()
         if key != self._q:
-            self._q, self._entries = key, {}
+            self._q, self._entries, self.passed = key, {}, False
         return self._entries
 
     def __len__(self) -> int:

@@ -153,3 +153,19 @@ def test_bad_input_errors_are_unchanged_by_the_cache(pair):
         on.frame_jacobian(bad, "tool")
     with pytest.raises(NonFiniteError, match="qd"):
         on.frame_jdot_qd(q, np.full(on.n, np.inf), "tool")
+
+
+def test_other_users_of_data_do_not_reach_the_cache(pair):
+    import pinocchio as pin
+
+    on, off = pair
+    (q, qd), (q2, _) = _states(on, 2, seed=17)
+    on.fk(q, "flange")  # the pass at q
+    pin.computeJointJacobians(on.model, on.data, q2)  # dynamics, pink, ... on the public data
+    pin.updateFramePlacements(on.model, on.data)
+    fresh = _calls(off, q, qd, "tool")  # other calls at q: from the cache's own pass
+    for name, a in _calls(on, q, qd, "tool").items():
+        assert _same_bits(a, fresh[name]), name
+    origins = on.joint_origins(q)  # never cached: data holds q's kinematics after it
+    assert _same_bits(origins, off.joint_origins(q))
+    assert np.array_equal(on.data.oMi[on.n].translation, off.data.oMi[off.n].translation)
