@@ -35,3 +35,30 @@ def inequality_smc_task(Lg_phi: np.ndarray, phi: ArrayLike, u_plus, name: str) -
     m = Lg_phi.shape[0]
     b = -np.broadcast_to(np.asarray(u_plus, dtype=float), (m,)).copy()
     return Task(Lg_phi, b, name, switching=pos(phi))  # 002 eq. (9), (17)
+
+
+#: how a one-sided sliding-mode row is posed: ``"paper"``, 002's switched row (eq. (9), (17));
+#: ``"discrete"``, the same condition held at the next sample (:func:`next_sample_task`)
+SWITCHING = ("paper", "discrete")
+
+
+def next_sample_task(
+    Lg_phi: np.ndarray, phi: ArrayLike, Lf_phi: ArrayLike, Ts: float, margin: float, name: str
+) -> Task:
+    """``phi <= 0`` posed for the next sample, as inequality rows present at every tick.
+
+    ``phi(q, qd)`` one tick ahead under the commanded acceleration (the state ``[q; qd]``, the
+    input ``qdd``, 002 eq. (16)): ``phi_next = phi + Ts (L_f phi + L_g phi qdd)`` (first order
+    in ``Ts``), required ``<= -margin``. Divided by ``Ts``, so that ``A`` is the paper row's
+    ``L_g phi`` (002 eq. (18)) and ``b`` a rate of ``phi`` like its ``-u+``:
+    ``L_g phi qdd <= -(phi + margin) / Ts - L_f phi``. The resolver decides whether a row binds;
+    with ``phi`` well below ``-margin`` it does not. A row whose ``phi`` is ``-inf`` (no
+    constraint, a joint without a limit) is a zero row ``0 <= 0``.
+    """
+    phi = np.asarray(phi, dtype=float)
+    b = -(phi + margin) / Ts - np.asarray(Lf_phi, dtype=float)  # phi_next <= -margin
+    finite = np.isfinite(phi)
+    if finite.all():
+        return Task(Lg_phi, b, name, inequality=True)
+    A = np.where(finite[:, None], Lg_phi, 0.0)
+    return Task(A, np.where(finite, b, 0.0), name, inequality=True)

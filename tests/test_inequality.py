@@ -241,11 +241,18 @@ def test_an_inequality_row_changed_after_construction_is_named(backend):
         resolver(backend, "reduced").solve(h)
 
 
-def test_the_qpbench_recording_refuses_inequality_rows():
-    # its layout records equality and switching rows only: replayed, an inequality row would
-    # come back as an equality
-    from stc.app.qpbench.record import pack
+def test_the_qpbench_recording_keeps_inequality_rows(tmp_path):
+    # the layout names each task's kind: replayed, an inequality row comes back as one (not as
+    # an equality), next to switching and equality rows, and solves to the recorded x
+    from stc.app.qpbench.record import load, save
 
-    sol = PinvResolver().solve(_box_hierarchy())
-    with pytest.raises(InputValueError, match="inequality rows"):
-        pack([(_box_hierarchy(), sol)], {})
+    sw = Task(np.array([[1.0, 1.0]]), np.array([0.5]), "sw", switching=[1.0])
+    h = Hierarchy([Level([Task.bounds(np.eye(2), -1, 1, "box"), sw]), _box_hierarchy().levels[1]])
+    sol = PinvResolver().solve(h)
+    path = save(tmp_path / "r.hierarchies.npz", [(h, sol)], {})
+    (back,), x, _, _ = load(path)
+    assert [t.kind for lv in back.levels for t in lv.tasks] == [
+        "inequality", "switching", "equality"
+    ]
+    np.testing.assert_array_equal(back.levels[0].tasks[0].A, h.levels[0].tasks[0].A)
+    np.testing.assert_allclose(PinvResolver().solve(back).x, x[0], atol=1e-12)

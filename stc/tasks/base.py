@@ -46,6 +46,7 @@ from stc.errors import InputTypeError, InputValueError
 from stc.hierarchy import Task
 from stc.measurement import Measurement
 from stc.robot import Robot
+from stc.smc import SWITCHING
 from stc.validate import plain
 
 #: the forms of a task's rows: the unknown is ``qdd`` or ``qd`` (module docstring)
@@ -105,9 +106,15 @@ def check_form(task: str, form) -> str:
     return form
 
 
-def check_activation(task: str, form: str, activation) -> str:
+def check_activation(task: str, form: str, activation, switching: str = "paper") -> str:
     """The activation of a velocity-form switching row (:data:`ACTIVATIONS`; ``None``:
-    ``"violated"``); acceleration-form rows switch on ``phi > 0`` only."""
+    ``"violated"``); acceleration-form rows switch on ``phi > 0`` only; discrete rows
+    (``switching="discrete"``) are present at every tick and take none."""
+    if activation is not None and switching != "paper":
+        raise InputValueError(
+            f"task {task!r}.activation: {activation!r} with switching={switching!r}: the "
+            "next-sample rows are inequality rows present at every tick, they take no activation"
+        )
     if activation is None:
         return "violated"
     if not isinstance(activation, str) or activation not in ACTIVATIONS:
@@ -120,6 +127,26 @@ def check_activation(task: str, form: str, activation) -> str:
             "rows switch on while phi > 0)"
         )
     return activation
+
+
+def check_switching(task: str, switching, margin, Ts) -> tuple[str, float, float | None]:
+    """``(switching, margin, Ts)`` of a one-sided sliding-mode row (:data:`stc.smc.SWITCHING`):
+    ``"paper"`` takes neither ``Ts`` nor a margin other than 0; ``"discrete"`` needs the sample
+    period ``Ts > 0`` and a ``margin >= 0``."""
+    if not isinstance(switching, str) or switching not in SWITCHING:
+        raise InputValueError(
+            f"task {task!r}.switching: {switching!r} is not one of {list(SWITCHING)}"
+        )
+    margin = positive_number(f"task {task!r}.switching_margin", margin, allow_zero=True)
+    if switching == "paper":
+        if margin != 0.0:
+            raise InputValueError(
+                f"task {task!r}.switching_margin: only with switching='discrete', got {margin!r}"
+            )
+        return switching, 0.0, None
+    if Ts is None:
+        raise InputValueError(f"task {task!r}.Ts: switching='discrete' needs the sample period")
+    return switching, margin, positive_number(f"task {task!r}.Ts", Ts)
 
 
 def required_gain(task: str, field: str, form: str, value, allow_zero: bool = False):

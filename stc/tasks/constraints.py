@@ -15,6 +15,23 @@
   commanded ``qd``, ``K n_k^T J_v qd <= -sigma_k`` (003 eq. (17), :mod:`stc.tasks.velocity`).
 
 The maths is :mod:`stc.tasks.geometry`'s (which the 002 controller uses too).
+
+``switching="discrete"`` (all three; docs/discrete-switching.md) poses the row's condition for
+the next sample instead, ``phi + Ts (L_f phi + L_g phi qdd) <= -margin``, as an inequality row
+present at every tick (:func:`stc.smc.next_sample_task`), with ``L_f phi`` the drift of
+``d phi / dt`` at ``qdd = 0`` (:meth:`TaskBase.drift`; ``a_0 = Jdot_v qd``, the tool's
+acceleration at ``qdd = 0``, :meth:`stc.robot.Robot.frame_jdot_qd`):
+
+- approach (002 eq. (10)-(11) differentiated, ``n`` held over the tick as the workpiece is, 002
+  section 3.2): ``d phi_d / dt = -d_dot + K_d1 n^T (J_v qdd + a_0)``, so
+  ``L_f phi_d = -d_dot + K_d1 n^T a_0``;
+- boundary (002 eq. (12), (14) differentiated, the workpiece still): ``sigma_b_ddot =
+  v_w^T Hess v_w + C^T R_w^T (J_v qdd + a_0)`` (``v_w = R_w^T J_v qd``, ``Hess`` of eq. (13),
+  :func:`stc.tasks.geometry.superellipse_hessian`, which needs ``m >= 2``), so
+  ``L_f phi_b = sigma_b_dot + K_b1 (v_w^T Hess v_w + C^T R_w^T a_0)``;
+- planes (003 eq. (25) differentiated, constant normals): ``L_f phi_k = n_k^T J_v qd +
+  K n_k^T a_0``; in velocity form the rows of :func:`stc.tasks.velocity.next_sample_velocity_task`
+  with ``d sigma_k / dq = n_k^T J_v``: ``(K + Ts) n_k^T J_v qd <= -sigma_k - margin``.
 """
 
 from __future__ import annotations
@@ -30,11 +47,12 @@ from stc.hierarchy import Task
 from stc.measurement import Measurement
 from stc.robot import Robot
 from stc.rotations import quat_matrix
-from stc.smc import equality_smc_task, inequality_smc_task
+from stc.smc import equality_smc_task, inequality_smc_task, next_sample_task
 from stc.tasks.base import (
     TaskBase,
     check_activation,
     check_form,
+    check_switching,
     gain_vector,
     positive_number,
     required_gain,
@@ -44,8 +62,10 @@ from stc.tasks.geometry import (
     ConstraintRow,
     approach_constraint,
     boundary_constraint,
+    superellipse,
+    superellipse_hessian,
 )
-from stc.tasks.velocity import velocity_constraint_task
+from stc.tasks.velocity import next_sample_velocity_task, velocity_constraint_task
 from stc.validate import as_finite
 
 H_ROWS_000 = (2, 3, 4)  # 000 eq. (26): F_z, tau_alpha, tau_beta of [F; tau], z, wx, wy of [v; w]
@@ -158,8 +178,11 @@ class _OneSwitchingRow(TaskBase):
     u_plus: float
     frame: str
 
-    def __init__(self, name: str, jacobian: str):
+    def __init__(self, name: str, jacobian: str, switching="paper", switching_margin=0.0, Ts=None):
         super().__init__(name)
+        self.switching, self.switching_margin, self.Ts = check_switching(
+            name, switching, switching_margin, Ts
+        )
         if jacobian not in JACOBIANS:
             raise InputValueError(f"task {name!r}.jacobian: {jacobian!r} is not one of {JACOBIANS}")
         self.jacobian = jacobian
@@ -181,9 +204,25 @@ class _OneSwitchingRow(TaskBase):
     @abstractmethod
     def _row(self, robot: Robot, m: Measurement) -> ConstraintRow: ...
 
+    @abstractmethod
+    def _Lf_phi(self, robot: Robot, m: Measurement, row: ConstraintRow) -> float:
+        """``L_f phi``: ``d phi / dt`` at ``qdd = 0`` (module docstring)."""
+
+    def drift(self, robot: Robot, m: Measurement) -> np.ndarray | None:
+        """``[L_f phi]`` in discrete switching (the rows' ``b`` subtracts it), else ``None``."""
+        if self.switching != "discrete":
+            return None
+        return np.array([self._Lf_phi(robot, m, self._row(robot, m))])
+
     def compute(self, robot: Robot, m: Measurement) -> Task:
         self._last = row = self._row(robot, m)
         self.phi = row.phi
+        if self.switching == "discrete":
+            assert self.Ts is not None  # check_switching
+            Lf = self._Lf_phi(robot, m, row)
+            return next_sample_task(
+                row.Lg_phi[None], [row.phi], [Lf], self.Ts, self.switching_margin, self.name
+            )  # phi one tick ahead, module docstring
         return inequality_smc_task(
             row.Lg_phi[None], [row.phi], self.u_plus, self.name
         )  # 002 eq. (17)-(18)
@@ -208,6 +247,9 @@ class ApproachTask(_OneSwitchingRow):
         normal: the extra holding ``n``.
         jacobian: ``"world"`` or ``"analytic"``, how ``J_v`` is taken (:data:`JACOBIANS`).
         name: defaults to ``"approach"``.
+        switching: ``"paper"`` (the switched row) or ``"discrete"`` (module docstring).
+        switching_margin: m, ``>= 0``, discrete: ``phi_next <= -switching_margin``.
+        Ts: s, the sample period, discrete only.
     """
 
     def __init__(
@@ -220,8 +262,11 @@ class ApproachTask(_OneSwitchingRow):
         normal="n_true",
         jacobian="world",
         name="approach",
+        switching="paper",
+        switching_margin=0.0,
+        Ts=None,
     ):
-        super().__init__(name, jacobian)
+        super().__init__(name, jacobian, switching, switching_margin, Ts)
         self.eps_d = positive_number(f"task {name!r}.eps_d", eps_d)
         self.K_d1 = positive_number(f"task {name!r}.K_d1", K_d1)
         self.u_plus = positive_number(f"task {name!r}.u_plus", u_plus, allow_zero=True)
@@ -232,6 +277,11 @@ class ApproachTask(_OneSwitchingRow):
         n = _extra(self.name, m, self.normal)
         Jv = self._Jv(robot, m.q)
         return approach_constraint(d, n, Jv, m.qd, self.eps_d, self.K_d1)  # 002 eq. (10)-(11)
+
+    def _Lf_phi(self, robot: Robot, m: Measurement, row: ConstraintRow) -> float:
+        n = _extra(self.name, m, self.normal)
+        a0 = robot.frame_jdot_qd(m.q, m.qd, self.frame)[:3]
+        return row.rate + self.K_d1 * float(n @ a0)  # 002 eq. (10)-(11) differentiated
 
     def _fields(self) -> str:
         return f"eps_d={self.eps_d}, K_d1={self.K_d1}, u_plus={self.u_plus}, frame={self.frame!r}"
@@ -256,6 +306,10 @@ class BoundaryTask(_OneSwitchingRow):
         o_w: a fixed workpiece origin instead of the extra (with ``R_w``).
         jacobian: ``"world"`` or ``"analytic"``, how ``J_v`` is taken (:data:`JACOBIANS`).
         name: defaults to ``"boundary"``.
+        switching: ``"paper"`` (the switched row) or ``"discrete"`` (module docstring;
+            needs ``m >= 2``).
+        switching_margin: ``>= 0`` (``phi_b`` is dimensionless), discrete only.
+        Ts: s, the sample period, discrete only.
     """
 
     def __init__(
@@ -271,8 +325,11 @@ class BoundaryTask(_OneSwitchingRow):
         o_w=None,
         jacobian="world",
         name="boundary",
+        switching="paper",
+        switching_margin=0.0,
+        Ts=None,
     ):
-        super().__init__(name, jacobian)
+        super().__init__(name, jacobian, switching, switching_margin, Ts)
         self.center = as_finite(f"task {name!r}.center", center, shape=(3,))
         self.axes = gain_vector(f"task {name!r}.axes", axes, 3, positive=True)
         if self.axes.shape != (3,):
@@ -280,6 +337,11 @@ class BoundaryTask(_OneSwitchingRow):
         self.m = positive_number(f"task {name!r}.m", m)
         if not self.m > 1:
             raise InputValueError(f"task {name!r}.m: the exponent must be > 1, got {m!r}")
+        if self.switching == "discrete" and self.m < 2:  # the Hessian of eq. (13) is unbounded
+            raise InputValueError(
+                f"task {name!r}.m: switching='discrete' needs m >= 2 (sigma_b's curvature), "
+                f"got {m!r}"
+            )
         self.K_b1 = positive_number(f"task {name!r}.K_b1", K_b1)
         self.u_plus = positive_number(f"task {name!r}.u_plus", u_plus, allow_zero=True)
         self.frame, self.workpiece = frame, workpiece
@@ -288,12 +350,24 @@ class BoundaryTask(_OneSwitchingRow):
         self.R_w = None if R_w is None else as_finite("R_w", R_w, shape=(3, 3))
         self.o_w = None if o_w is None else as_finite("o_w", o_w, shape=(3,))
 
-    def _row(self, robot: Robot, m: Measurement) -> ConstraintRow:
+    def _pose(self, m: Measurement) -> tuple[np.ndarray, np.ndarray]:
         if self.R_w is not None and self.o_w is not None:
-            R_w, o_w = self.R_w, self.o_w
-        else:
-            pose = _extra(self.name, m, self.workpiece)
-            R_w, o_w = quat_matrix(pose[3:]), pose[:3]
+            return self.R_w, self.o_w
+        pose = _extra(self.name, m, self.workpiece)
+        return quat_matrix(pose[3:]), pose[:3]
+
+    def _Lf_phi(self, robot: Robot, m: Measurement, row: ConstraintRow) -> float:
+        R_w, o_w = self._pose(m)
+        p_w = R_w.T @ (robot.position(m.q, self.frame) - o_w)
+        C = superellipse(p_w, self.center, self.axes, self.m)[1]  # 002 eq. (15)
+        hess = superellipse_hessian(p_w, self.center, self.axes, self.m)
+        v_w = R_w.T @ (self._Jv(robot, m.q) @ m.qd)
+        a0_w = R_w.T @ robot.frame_jdot_qd(m.q, m.qd, self.frame)[:3]
+        sigma_ddot0 = float(v_w @ (hess * v_w) + C @ a0_w)  # 002 eq. (14) differentiated
+        return row.rate + self.K_b1 * sigma_ddot0  # 002 eq. (12) differentiated
+
+    def _row(self, robot: Robot, m: Measurement) -> ConstraintRow:
+        R_w, o_w = self._pose(m)
         p = robot.position(m.q, self.frame)
         Jv = self._Jv(robot, m.q)
         return boundary_constraint(
@@ -316,6 +390,9 @@ class PlaneTask(TaskBase):
         name: defaults to ``"planes"``.
         form: ``"acceleration"`` or ``"velocity"`` (``K n_k^T J_v qd <= -sigma_k``).
         activation: velocity form: ``"violated"`` (default) or ``"always"``.
+        switching: ``"paper"`` or ``"discrete"`` (module docstring), either form.
+        switching_margin: m, ``>= 0``, discrete only.
+        Ts: s, the sample period, discrete only.
     """
 
     order = 1
@@ -330,11 +407,17 @@ class PlaneTask(TaskBase):
         name="planes",
         form="acceleration",
         activation=None,
+        switching="paper",
+        switching_margin=0.0,
+        Ts=None,
     ):
         super().__init__(name)
         self.form = check_form(name, form)
         self.order = 1 if form == "acceleration" else 0
-        self.activation = check_activation(name, form, activation)
+        self.switching, self.switching_margin, self.Ts = check_switching(
+            name, switching, switching_margin, Ts
+        )
+        self.activation = check_activation(name, form, activation, self.switching)
         self.normals = as_finite(f"task {name!r}.normals", normals, ndim=2)
         k = self.normals.shape[0]
         if self.normals.shape[1] != 3 or k == 0:
@@ -361,12 +444,15 @@ class PlaneTask(TaskBase):
         name="canvas",
         form="acceleration",
         activation=None,
+        **switching,
     ):
         """003's four planes (003 eq. (32)-(35)), ``sigma <= 0`` in 003's signs:
         ``sigma_a = y - y_a``, ``sigma_b = -(y - y_b)``, ``sigma_c = z - z_c``,
         ``sigma_d = -(z - z_d)`` (so ``y_b <= y <= y_a``, ``z_d <= z <= z_c``), with the
         gradients :data:`stc.tasks.geometry.PC_GRAD`."""
-        return cls(PC_GRAD, [y_a, -y_b, z_c, -z_d], K, u_plus, frame, name, form, activation)
+        return cls(
+            PC_GRAD, [y_a, -y_b, z_c, -z_d], K, u_plus, frame, name, form, activation, **switching
+        )
 
     def _rows(self, robot: Robot, m: Measurement):
         p = robot.position(m.q, self.frame)
@@ -374,13 +460,43 @@ class PlaneTask(TaskBase):
         sigma = self.normals @ p - self.offsets  # 003 eq. (32)-(35) for PC_GRAD
         return sigma + self.K * (G @ m.qd), self.K * G, sigma  # 003 eq. (25)
 
+    def _discrete_velocity(self, robot: Robot, m: Measurement):
+        """``(phi_next, rows)`` of the velocity form's next-sample rows (module docstring)."""
+        assert self.Ts is not None  # check_switching
+        _, A, sigma = self._rows(robot, m)
+        G = A / self.K
+        return next_sample_velocity_task(
+            A, G, sigma, self.Ts, self.switching_margin, self.name
+        ), sigma
+
+    def drift(self, robot: Robot, m: Measurement) -> np.ndarray | None:
+        """``L_f phi`` of the acceleration form's discrete rows (module docstring), else
+        ``None``."""
+        if self.switching != "discrete" or self.form != "acceleration":
+            return None
+        J = robot.frame_jacobian(m.q, self.frame, "world")[:3]
+        a0 = robot.frame_jdot_qd(m.q, m.qd, self.frame)[:3]
+        return self.normals @ (J @ m.qd) + self.K * (self.normals @ a0)  # 003 eq. (25), d/dt
+
     def compute(self, robot: Robot, m: Measurement) -> Task:
         self.phi, A, self.sigma = self._rows(robot, m)
+        if self.switching == "discrete":
+            if self.form == "velocity":
+                return self._discrete_velocity(robot, m)[0]
+            assert self.Ts is not None
+            return next_sample_task(
+                A, self.phi, self.drift(robot, m), self.Ts, self.switching_margin, self.name
+            )  # phi one tick ahead, module docstring
         if self.form == "velocity":  # phi <= 0 on the commanded qd (003 eq. (17))
             return velocity_constraint_task(A, self.sigma, self.phi, self.activation, self.name)
         return inequality_smc_task(A, self.phi, self.u_plus, self.name)  # 002 eq. (17)
 
     def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
+        """``phi`` (003 eq. (25)); velocity form, discrete: the next sample's ``phi`` at the
+        measured ``qd`` as the command, ``sigma + (K + Ts) n^T J_v qd``."""
+        if self.switching == "discrete" and self.form == "velocity":
+            task, _ = self._discrete_velocity(robot, m)
+            return task.A @ m.qd - task.b - self.switching_margin
         return self._rows(robot, m)[0]
 
     def _fields(self) -> str:

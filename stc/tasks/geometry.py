@@ -135,3 +135,11 @@ def pc_sigma(p: np.ndarray, y_a: float, y_b: float, z_c: float, z_d: float) -> n
 
 #: gradients of 003 eq. (32)-(35), rows a, b, c, d (constant: planes)
 PC_GRAD = np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, 1.0], [0.0, 0.0, -1.0]])
+
+
+def superellipse_hessian(p_w: np.ndarray, center, axes, m: float) -> np.ndarray:
+    """The diagonal of the Hessian of 002 eq. (13) in the workpiece frame,
+    ``m (m - 1) |r_i|^(m - 2) / a_i^2`` (``r = (p_w - p_c) / a``); finite for ``m >= 2``. The
+    curvature term of ``sigma_b_ddot = v_w^T Hess v_w + C^T a_w`` (eq. (14) differentiated)."""
+    r = (np.asarray(p_w, dtype=float) - np.asarray(center, dtype=float)) / np.asarray(axes)
+    return m * (m - 1.0) * np.abs(r) ** (m - 2.0) / np.asarray(axes) ** 2

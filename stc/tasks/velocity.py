@@ -46,3 +46,33 @@ def velocity_constraint_task(
     act = pos(np.where(finite, phi, -np.inf)) if activation == "violated" else finite * 1.0
     b = np.where(finite, -sigma, 0.0)
     return Task(np.where(finite[:, None], A, 0.0), b, name, switching=act)
+
+
+def next_sample_velocity_task(
+    A: np.ndarray, grad_q: np.ndarray, sigma: np.ndarray, Ts: float, margin: float, name: str
+) -> Task:
+    """Velocity form of :func:`stc.smc.next_sample_task`: ``phi <= -margin`` at the next sample.
+
+    The unknown is the commanded ``qd``, which the velocity-form plant holds over the tick
+    (003 eq. (5)): ``q_next = q + Ts qd``, ``qd_next = qd``, so that
+    ``phi_next = sigma(q + Ts qd) + A qd = sigma + (A + Ts d sigma/dq) qd`` (003 eq. (17),
+    (25) one tick ahead, first order in ``Ts``); rows ``(A + Ts grad_q) qd <= -sigma - margin``,
+    present at every tick. A row with a non-finite ``sigma`` is a zero row ``0 <= 0``.
+
+    Args:
+        A: ``(k, n)`` ``d phi / d qd`` (``K grad sigma^T``).
+        grad_q: ``(k, n)`` ``d sigma / d q`` (zero for a speed limit, whose ``sigma`` has no
+            ``q``).
+        sigma: ``(k,)`` the constraint values; ``-inf`` where there is no constraint.
+        Ts: the sample period, s.
+        margin: ``>= 0``, in the units of ``phi``.
+        name: the task's name.
+    """
+    finite = np.isfinite(sigma)
+    rows = A + Ts * grad_q
+    b = -sigma - margin
+    if finite.all():
+        return Task(rows, b, name, inequality=True)
+    return Task(
+        np.where(finite[:, None], rows, 0.0), np.where(finite, b, 0.0), name, inequality=True
+    )

@@ -7,8 +7,9 @@ as the very same hierarchies: every task's raw ``A`` and ``b`` (switching rows n
 its switching activations, so that every resolver and form (the QP-native split included) poses
 from them what it posed in the run.
 
-Layout: ticks are grouped by the hierarchy's structure (levels, tasks, rows, which tasks are
-switching), described in ``layouts`` (a JSON string); structure ``k`` holds ``t{k}`` (tick
+Layout: ticks are grouped by the hierarchy's structure (levels, tasks, rows, each task's kind:
+``false`` equality, ``true`` switching, ``"inequality"`` inequality rows ``A x <= b``),
+described in ``layouts`` (a JSON string); structure ``k`` holds ``t{k}`` (tick
 indices), ``A{k}`` ``(ticks, rows, n)`` and ``b{k}`` ``(ticks, rows)`` (every task's rows
 stacked in hierarchy order), ``s{k}`` ``(ticks, switching rows)`` (uint8 activations).
 ``x`` and ``found`` are the recorded solutions; ``meta`` (a JSON string) says what made them.
@@ -47,15 +48,18 @@ def record_meta(cfg, rcfg, Ts: float) -> dict:
     }
 
 
+#: the layout's kind of a block of inequality rows (equality and switching: false and true, as
+#: before inequality rows existed, so that those layouts are written as they were)
+INEQUALITY = "inequality"
+
+
+def _kind(t: Task) -> bool | str:
+    return INEQUALITY if t.inequality else t.switching is not None
+
+
 def _structure(h: Hierarchy) -> tuple:
-    if h.has_inequalities:  # their kind is not in the layout: replayed, they would be equalities
-        raise InputValueError(
-            "qpbench recording: the hierarchy has inequality rows, which the recording does "
-            "not store (equality and switching rows only)"
-        )
     return tuple(
-        (lv.name, tuple((t.name, t.A.shape[0], t.switching is not None) for t in lv.tasks))
-        for lv in h.levels
+        (lv.name, tuple((t.name, t.A.shape[0], _kind(t)) for t in lv.tasks)) for lv in h.levels
     )
 
 
@@ -74,7 +78,7 @@ def pack(ticks, meta: dict) -> dict[str, np.ndarray]:
         arrays[f"A{k}"] = np.stack([np.concatenate([t.A for t in ts], axis=0) for ts in tasks])
         arrays[f"b{k}"] = np.stack([np.concatenate([t.b for t in ts]) for ts in tasks])
         sw = [[t.switching for t in ts if t.switching is not None] for ts in tasks]
-        S = sum(m for _, lv in structure for _, m, s in lv if s)
+        S = sum(m for _, lv in structure for _, m, s in lv if s is True)
         act = np.stack([np.concatenate(s) for s in sw]) if S else np.zeros((len(idx), 0))
         arrays[f"s{k}"] = act.astype(np.uint8)
     n = ticks[0][0].n if ticks else 0
@@ -107,13 +111,14 @@ def load(path: str | Path) -> tuple[list[Hierarchy], np.ndarray, np.ndarray, dic
                 levels = []
                 for level_name, lv in structure:
                     tasks = []
-                    for name, m, switching in lv:
+                    for name, m, kind in lv:
                         act = None
-                        if switching:
+                        if kind is True:
                             act = S[j, sw : sw + m].astype(float)
                             sw += m
                         tasks.append(Task(A[j, row : row + m].copy(), b[j, row : row + m].copy(),
-                                          name, switching=act))  # fmt: skip
+                                          name, switching=act,
+                                          inequality=kind == INEQUALITY))  # fmt: skip
                         row += m
                     levels.append(Level(tasks, name=level_name))
                 hierarchies[int(tick)] = Hierarchy(levels)

@@ -45,6 +45,7 @@ from stc.measurement import Command, Measurement
 from stc.papers.p002_cooperative_sanding.cycle import AutomaticCycle, CycleParams
 from stc.robot import Robot
 from stc.rotations import quat_matrix, roll_pitch_of
+from stc.smc import SWITCHING
 from stc.tasks import AdmittanceTask, ApproachTask, BoundaryTask, FrameTask
 
 #: extras read for d, n and the workpiece pose (position, quaternion w x y z), per source
@@ -66,6 +67,10 @@ class CooperativeSandingParams:
     M: float = 0.35
     K_b1: float = 1.6  # s
     u1: float = 0.65  # u1+, Level 1 switching gain
+    # Level 1's rows: "paper", switched on while phi > 0 (eq. (9), (17)); "discrete", phi <= 0
+    # posed for the next sample as inequality rows (stc.tasks.constraints; u1 is then unused)
+    switching: str = "paper"
+    switching_margin: float = 0.0  # discrete: phi_next <= -margin (m for phi_d, 1 for phi_b)
     center: list[float] = field(default_factory=lambda: [0.0, 0.0, 0.0])  # p_c (not in 002)
     K_p2: float = 1.5  # 5.2 iii
     K_d2: float = 1.8
@@ -100,6 +105,14 @@ class CooperativeSandingParams:
             v = getattr(self, key)
             if len(v) != 6 or not all(math.isfinite(x) and x > 0 for x in v):
                 raise ConfigError(f"controller.{key}", f"needs 6 values > 0, got {v!r}")
+        if self.switching not in SWITCHING:
+            raise ConfigError("controller.switching", f"must be one of {list(SWITCHING)}")
+        if not (math.isfinite(self.switching_margin) and self.switching_margin >= 0):
+            raise ConfigError(
+                "controller.switching_margin", f"must be >= 0, got {self.switching_margin!r}"
+            )
+        if self.switching == "paper" and self.switching_margin != 0:
+            raise ConfigError("controller.switching_margin", "only with switching = 'discrete'")
         if self.sensing not in SENSING:
             raise ConfigError("controller.sensing", f"must be one of {list(SENSING)}")
 
@@ -120,11 +133,14 @@ class CooperativeSanding:
         d_key, n_key, pose_key = SENSING[params.sensing]
         P = params
         # Level 1 (002 eq. (17)-(18)), J_v taken as 002 does: the top rows of the analytic J
+        sw = {"switching": P.switching}
+        if P.switching == "discrete":
+            sw |= {"switching_margin": P.switching_margin, "Ts": self.Ts}
         self.approach = ApproachTask(
-            P.eps_d, P.K_d1, P.u1, distance=d_key, normal=n_key, jacobian="analytic"
+            P.eps_d, P.K_d1, P.u1, distance=d_key, normal=n_key, jacobian="analytic", **sw
         )  # 002 eq. (10)-(11)
         self.boundary = BoundaryTask(
-            P.center, self.axes, P.m, P.K_b1, P.u1, workpiece=pose_key, jacobian="analytic"
+            P.center, self.axes, P.m, P.K_b1, P.u1, workpiece=pose_key, jacobian="analytic", **sw
         )  # 002 eq. (12)-(15)
         # Level 2 (002 eq. (19)): roll and pitch (M_2), o_dot_ref and o_dd_ref differenced
         self.orientation = FrameTask(
@@ -168,7 +184,7 @@ class CooperativeSanding:
             raise InputValueError("cooperative_sanding needs the F/T wrench (the guidance sensor)")
         d, n, R_w, o_w = self.sensing(m)
         pose = robot.pose(m.q)  # Table 1, line 3
-        # Level 1 (002 eq. (17)-(18)): both rows switched by pos(phi)
+        # Level 1 (002 eq. (17)-(18)): both rows switched by pos(phi), or held for the next sample
         level1 = Level([self.approach.compute(robot, m), self.boundary.compute(robot, m)])
         ap, bd = self.approach.row, self.boundary.row
         # Level 2 (002 eq. (19)); position and yaw are masked out (M_2), their target unused
