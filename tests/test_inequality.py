@@ -252,7 +252,9 @@ def test_the_qpbench_recording_keeps_inequality_rows(tmp_path):
     path = save(tmp_path / "r.hierarchies.npz", [(h, sol)], {})
     (back,), x, _, _ = load(path)
     assert [t.kind for lv in back.levels for t in lv.tasks] == [
-        "inequality", "switching", "equality"
+        "inequality",
+        "switching",
+        "equality",
     ]
     np.testing.assert_array_equal(back.levels[0].tasks[0].A, h.levels[0].tasks[0].A)
     np.testing.assert_allclose(PinvResolver().solve(back).x, x[0], atol=1e-12)

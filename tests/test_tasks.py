@@ -73,6 +73,11 @@ def _tasks(robot, q):
         # 002's admittance (eq. (22)) and its exact reading (eq. (21))
         AdmittanceTask(M=[10.0, 10.0, 10.0, 1.0, 1.0, 2.0], C=70.0, u_plus=0.01),
         AdmittanceTask(M=4.0, C=[30.0] * 6, drift="exact", name="admittance_exact"),
+        # discrete switching: the rows of phi one tick ahead (L_f phi in b, the drift)
+        BoundaryTask([0.0] * 3, [0.2, 0.25, 0.35], 4.0, 1.6, 0.65, switching="discrete", Ts=0.01),
+        PlaneTask.canvas(0.1, -0.3, 0.6, 0.1, 0.5, 0.2, switching="discrete", Ts=0.01, name="pd"),
+        JointLimitTask(0.2, 2.0, 0.4, switching="discrete", switching_margin=0.01, Ts=0.01),
+        JointSpeedLimitTask(3.0, 0.1, switching="discrete", Ts=0.002),
     ]
 
 
@@ -98,6 +103,12 @@ def _velocity_tasks(robot):
         PlaneTask.canvas(0.1, -0.3, 0.6, 0.1, K=0.5, form="velocity"),
         PlaneTask(np.eye(3), [0.3, 0.0, 0.5], 0.2, form="velocity", activation="always"),
         JointSpeedLimitTask(scale=0.5, form="velocity"),
+        # discrete switching: phi at the next sample, the command held over the tick
+        JointLimitTask(margin=0.2, K=0.4, form="velocity", switching="discrete", Ts=0.005),
+        PlaneTask.canvas(
+            0.1, -0.3, 0.6, 0.1, K=0.5, form="velocity", switching="discrete", Ts=0.01
+        ),
+        JointSpeedLimitTask(scale=0.5, form="velocity", switching="discrete", Ts=0.005),
     ]
 
 
@@ -139,9 +150,10 @@ def check_rows_against_the_output(robot, task, m, h=1e-6, atol=1e-7):
         fd_drift = (a_plus - a_minus) / (2 * h) @ qd
         np.testing.assert_allclose(drift, fd_drift, atol=tol, rtol=tol / 10, err_msg=repr(task))
     else:
-        # sliding-mode rows do not subtract L_f phi (000 eq. (11)), only 002 eq. (21) does; in
-        # velocity form J qd is dy/dt itself
-        assert (drift is not None) == (task.name == "admittance_exact")
+        # sliding-mode rows do not subtract L_f phi (000 eq. (11)), only 002 eq. (21) and the
+        # discrete rows (phi one tick ahead) do; in velocity form J qd is dy/dt itself
+        discrete = getattr(task, "switching", "paper") == "discrete" and task.form != "velocity"
+        assert (drift is not None) == (task.name == "admittance_exact" or discrete)
         if drift is not None:  # d/dt y(q, qd) at qdd = 0: along q
             y_plus, y_minus = (
                 task.output(robot, _m(q + h * qd, qd)),
@@ -155,7 +167,7 @@ def check_rows_against_the_output(robot, task, m, h=1e-6, atol=1e-7):
     return t
 
 
-N_TASKS = 19
+N_TASKS = 23
 
 
 @pytest.mark.parametrize("k", range(N_TASKS))
@@ -167,7 +179,7 @@ def test_rows_are_the_derivative_of_the_output(panda, k):
     check_rows_against_the_output(panda, task, _m(q, qd))
 
 
-@pytest.mark.parametrize("k", range(9))
+@pytest.mark.parametrize("k", range(12))
 def test_velocity_rows_are_the_derivative_of_the_output(panda, k):
     q, qd = _state(panda, seed=20 + k)
     task = _velocity_tasks(panda)[k]

@@ -28,6 +28,14 @@ rows on the robot's point at level 1 (the tracking objective is kept as well as 
 RR rows at level 2 (within the null space). The SAA is kept. The PC rows are a velocity-form
 :class:`stc.tasks.PlaneTask` (003's canvas, ``activation="always"``), the RR rows 003's
 :class:`~stc.papers.p003_tracking.tasks.RedundancyBarrierTask`.
+
+``controller.switching = "discrete"`` (docs/discrete-switching.md), with a resolver that solves
+inequality rows (the pinv, the cascade): the PC and RR constraints replace the PCA and RRS as
+well, posed one robot period ``Ts`` ahead (the readings, hence ``q``, change once per robot
+period): ``(K + Ts) grad^T qd <= -sigma`` (003 eq. (17), (25) at ``q + Ts qd``), inequality rows
+present at every solve, each constraint set on a level of its own above the task it guards, so
+that it is hard: PC, tracking, RR, null space. The SAA is kept, on ``J qd_d`` as in the
+QP-native variant.
 """
 
 from __future__ import annotations
@@ -90,6 +98,13 @@ class Tracking:
         self.robot, self.p, self.resolver, self.Ts = robot, params, resolver, float(Ts)
         self.n, self.T = n, self.Ts / params.substeps  # 003 section 7.3 viii
         self.native = bool(getattr(resolver, "qp_native", False))  # asked, not read off the name
+        self.discrete = params.switching == "discrete"
+        if self.native and self.discrete:
+            raise ConfigError(
+                "controller.switching",
+                "'discrete' poses inequality rows, which a QP-native resolver does not take",
+            )
+        self.barriers = self.native or self.discrete  # PC and RR as rows instead of PCA and RRS
         self.saa = SpeedAutoRegulation(params, self.T)
         self.pca = PathConditioning(params, self.T)
         self.K_rr = rr_approach(params)
@@ -109,6 +124,14 @@ class Tracking:
             )  # fmt: skip
             self.rr = RedundancyBarrierTask(self.K_rr, "rr")
             levels = [[self.track, self.pc], [self.null, self.rr]]
+        if self.discrete:  # each constraint set hard, above the task it guards
+            P = params
+            self.pc = PlaneTask.canvas(
+                P.y_a, P.y_b, P.z_c, P.z_d, K=P.K_pc, form="velocity", name="pc",
+                switching="discrete", Ts=self.Ts,
+            )  # fmt: skip
+            self.rr = RedundancyBarrierTask(self.K_rr, "rr", switching="discrete", Ts=self.Ts)
+            levels = [[self.pc], [self.track], [self.rr], [self.null]]
         self.stack = Stack(levels, joints=range(n))  # joint 6 held (003 section 7)
 
     @property
@@ -132,7 +155,7 @@ class Tracking:
         """003 eq. (5) as two levels from the stack; the QP-native variant adds the barrier
         rows. The tracking target (``p*_ref`` and its rate) is set before."""
         self.null.set(B, b)
-        if self.native:
+        if self.barriers:
             self.rr.set(kin.sigma_rr, kin.grad_rr)
         return self.stack.hierarchy(self.robot, m)
 
@@ -155,7 +178,7 @@ class Tracking:
             self.lam = min(self.lam + T * self.lam_dot, P.lambda_end)  # line 3
             p_ref = flower_reference(self.lam)  # line 4, 003 eq. (3), (40)
             prev = self.p_star  # line 5
-            if self.native:  # the constraints are the QP's; the reference is not bent
+            if self.barriers:  # the constraints are the QP's; the reference is not bent
                 self.p_star = p_ref
             else:
                 self.p_star = self.pca.step(p_ref, self.p_star, self.p_star_dot)  # line 6
@@ -164,13 +187,13 @@ class Tracking:
             sigma_star_max = np.maximum(sigma_star_max, self.pca.sigma(self.p_star))
             self._set_reference(self.p_star, self.p_star_dot)  # line 8 (the tracking task's)
             qd_rr = m.qd[:n] if P.rr_velocity == "measured" else self.qd_d
-            if self.native:
+            if self.barriers:
                 b = np.zeros(n - TASK_DIM)  # b_c = 0 (003 section 7.3 ii)
             else:
                 b = self.rrs.step(kin.sigma_rr, kin.grad_rr, qd_rr, B)  # line 9
                 rr_hits += self.rrs.active
             h = self._hierarchy(m, kin, B, b)
-            pd_d = h.levels[0].tasks[0].b  # line 8, 003 eq. (18): J qd = pd_d
+            pd_d = h.levels[1 if self.discrete else 0].tasks[0].b  # line 8, eq. (18): J qd = pd_d
             sol = self.resolver.solve(h)  # line 10, eq. (5)
             solve_s += sol.solve_time_s
             if sol.found:
@@ -178,14 +201,16 @@ class Tracking:
             else:  # hold the previous command for this sub-period; the loop counts the tick
                 failed += 1
                 status = sol.status if status is Status.SOLVED else status
-            if self.native:  # which barrier rows bind (phi of the commanded motion ~ 0)
-                self.pca.phi = self.pca.sigma(kin.p) + P.K_pc * (PC_GRAD @ (kin.J @ self.qd_d))
-                self.rrs.phi = kin.sigma_rr + self.K_rr * (kin.grad_rr @ self.qd_d)
+            if self.barriers:  # which barrier rows bind (phi of the commanded motion ~ 0)
+                ahead = self.Ts if self.discrete else 0.0  # discrete: phi one period ahead
+                pd_c = kin.J @ self.qd_d
+                self.pca.phi = self.pca.sigma(kin.p) + (P.K_pc + ahead) * (PC_GRAD @ pd_c)
+                self.rrs.phi = kin.sigma_rr + (self.K_rr + ahead) * (kin.grad_rr @ self.qd_d)
                 pc_hits += self.pca.phi >= -P.zero_threshold
                 rr_hits += self.rrs.phi >= -P.zero_threshold
             # line 11; the native QP may not meet level 1 (eq. 4), so its SAA sees the
             # workspace velocity it commands, J qd_d (= pd_d whenever level 1 is met)
-            pd_sa = kin.J @ self.qd_d if self.native else pd_d
+            pd_sa = kin.J @ self.qd_d if self.barriers else pd_d
             self.lam_dot = self.saa.step(pd_sa, self.qd_d)
             sa_on = np.minimum(sa_on, self.saa.u)
         if sol is None:  # substeps set below 1 after the params were checked

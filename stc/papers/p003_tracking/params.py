@@ -68,6 +68,9 @@ class TrackingParams:
     saa_split: bool = True  # 7.1.1: workspace and joint sub-signals
     zero_threshold: float = 1e-6  # appendix: ||k|| <= 1e-6 means no action
     rr_velocity: str = "measured"  # "measured" or "commanded"
+    # "paper": PCA and RRS (003's sliding-mode supervisors); "discrete": the PC and RR constraints
+    # posed for the next robot sample as inequality rows of the hierarchy (the controller)
+    switching: str = "paper"
     align_basis: bool = True  # keep B continuous between ticks (tracking.null_space_basis)
     transient_error_m: float = 0.005  # metrics only: spray on below this error
 
@@ -111,6 +114,10 @@ class TrackingParams:
         if normal.shape != (3,) or not abs(np.linalg.norm(normal) - 1.0) < 1e-9:
             raise ConfigError(
                 "controller.canvas_normal", f"must be a unit 3-vector, got {self.canvas_normal!r}"
+            )
+        if self.switching not in ("paper", "discrete"):
+            raise ConfigError(
+                "controller.switching", f"must be 'paper' or 'discrete', got {self.switching!r}"
             )
         if self.rr_velocity not in ("measured", "commanded"):
             raise ConfigError(

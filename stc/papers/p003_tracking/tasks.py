@@ -6,7 +6,10 @@
   and spans the null space of the first level.
 - :class:`RedundancyBarrierTask`: the RR constraints of eq. (36)-(39) as the velocity-form
   barrier rows ``K_RR grad^T qd <= -sigma_RR`` (``phi_RR <= 0`` of eq. (25) on the commanded
-  velocity), for the QP-native variant; their values and gradients are 003's
+  velocity), for the QP-native variant and, posed for the next sample as inequality rows
+  (``switching="discrete"``, :func:`stc.tasks.velocity.next_sample_velocity_task`:
+  ``(K_RR + Ts) grad^T qd <= -sigma_RR``), for ``controller.switching = "discrete"``; their
+  values and gradients are 003's
   (:func:`stc.papers.p003_tracking.constraints.tick_kinematics`, once per robot period).
 
 Both are set by the controller before each solve (``set``) and computed by the stack; their
@@ -22,8 +25,8 @@ from stc.errors import StateError
 from stc.hierarchy import Task
 from stc.measurement import Measurement
 from stc.robot import Robot
-from stc.tasks.base import TaskBase
-from stc.tasks.velocity import velocity_constraint_task
+from stc.tasks.base import TaskBase, check_switching
+from stc.tasks.velocity import next_sample_velocity_task, velocity_constraint_task
 
 
 class NullSpaceTask(TaskBase):
@@ -61,13 +64,15 @@ class NullSpaceTask(TaskBase):
 
 class RedundancyBarrierTask(TaskBase):
     """003 eq. (25) on the commanded ``qd``: ``K_RR grad^T qd <= -sigma_RR``, every row always
-    posed (a barrier row; module docstring). Order 0, velocity form."""
+    posed (a barrier row; module docstring), or with ``switching="discrete"`` the same one
+    sample ``Ts`` ahead as inequality rows. Order 0, velocity form."""
 
     form = "velocity"
     order = 0
 
-    def __init__(self, K: np.ndarray, name: str = "rr"):
+    def __init__(self, K: np.ndarray, name: str = "rr", switching: str = "paper", Ts=None):
         super().__init__(name)
+        self.switching, _, self.Ts = check_switching(name, switching, 0.0, Ts)
         self.K = np.asarray(K, dtype=float)
         self.sigma: np.ndarray | None = None
         self.grad: np.ndarray | None = None
@@ -84,13 +89,18 @@ class RedundancyBarrierTask(TaskBase):
     def compute(self, robot: Robot, m: Measurement) -> Task:
         sigma, grad = self._rows()
         G = self.K[:, None] * grad  # phi_RR <= 0 (003 eq. (25))
+        if self.switching == "discrete":
+            assert self.Ts is not None  # check_switching
+            return next_sample_velocity_task(G, grad, sigma, self.Ts, 0.0, self.name)
         phi = sigma + G @ m.qd[: grad.shape[1]]
         return velocity_constraint_task(G, sigma, phi, "always", self.name)
 
     def output(self, robot: Robot, m: Measurement, at=None) -> np.ndarray:
-        """``phi_RR = sigma_RR + K_RR grad^T qd`` (003 eq. (25))."""
+        """``phi_RR = sigma_RR + K_RR grad^T qd`` (003 eq. (25)); discrete: the next sample's,
+        ``K_RR + Ts`` in place of ``K_RR``."""
         sigma, grad = self._rows()
-        return sigma + self.K * (grad @ m.qd[: grad.shape[1]])
+        K = self.K + (self.Ts if self.switching == "discrete" and self.Ts else 0.0)
+        return sigma + K * (grad @ m.qd[: grad.shape[1]])
 
     def reset(self) -> None:
         self.sigma = self.grad = None
