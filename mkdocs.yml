@@ -71,6 +71,7 @@ nav:
   - Your stack in TOML: stack-config.md
   - Your own controller: own-controller.md
   - Formulations: formulations.md
+  - Discrete switching: discrete-switching.md
   - Backends: backends.md
   - Reproduction:
       - Overview: reproduction.md

@@ -174,3 +174,26 @@ def test_the_002_params_take_the_switching():
         CooperativeSandingParams(switching="next")
     with pytest.raises(ConfigError, match="controller.switching_margin"):
         CooperativeSandingParams(switching_margin=0.01)
+
+
+def test_003_rr_rows_one_robot_period_ahead(panda):
+    from stc.papers.p003_tracking.params import TrackingParams
+    from stc.papers.p003_tracking.tasks import RedundancyBarrierTask
+
+    rng = np.random.default_rng(3)
+    K, grad, sigma = np.array([0.1, 0.03]), rng.normal(size=(2, 5)), np.array([-0.2, -0.01])
+    task = RedundancyBarrierTask(K, switching="discrete", Ts=0.005)
+    task.set(sigma, grad)
+    qd = rng.normal(size=panda.n)
+    row = task.compute(panda, Measurement(0.0, panda.q_home, qd))
+    assert row.kind == "inequality"
+    np.testing.assert_allclose(row.A, (K + 0.005)[:, None] * grad, rtol=1e-15)
+    np.testing.assert_array_equal(row.b, -sigma)
+    # phi at q + Ts qd_c, with sigma linear in q: the row's A qd - b
+    np.testing.assert_allclose(task.output(panda, Measurement(0.0, panda.q_home, qd)),
+                               row.A @ qd[:5] - row.b, rtol=1e-12)  # fmt: skip
+    assert TrackingParams().switching == "paper"
+    from stc.errors import ConfigError
+
+    with pytest.raises(ConfigError, match="controller.switching"):
+        TrackingParams(switching="next")
