@@ -197,3 +197,17 @@ def test_003_rr_rows_one_robot_period_ahead(panda):
 
     with pytest.raises(ConfigError, match="controller.switching"):
         TrackingParams(switching="next")
+
+
+def test_a_stack_over_some_joints_keeps_the_inequality_rows(panda):
+    # the stack selects the joints' columns: the rows must stay inequality rows (a lost kind
+    # would make them equalities A x = b, a different and here contradictory level)
+    from stc.tasks import Stack
+
+    planes = PlaneTask.canvas(
+        0.1, -0.3, 0.6, 0.1, 0.5, form="velocity", switching="discrete", Ts=TS
+    )
+    stack = Stack([[planes]], joints=range(5))
+    h = stack.hierarchy(panda, Measurement(0.0, panda.q_home, np.zeros(panda.n)))
+    (row,) = h.levels[0].tasks
+    assert row.kind == "inequality" and row.A.shape == (4, 5)

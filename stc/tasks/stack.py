@@ -97,7 +97,9 @@ class Stack:
             raise InputValueError(
                 f"Stack joints: joint {self._last_joint} of a robot with {robot.n} joints"
             )
-        return Task(task.A[:, self.joints], task.b, task.name, switching=task.switching)
+        return Task(
+            task.A[:, self.joints], task.b, task.name, task.switching, task.inequality
+        )  # the kind kept: an inequality row selected stays one
 
     @property
     def tasks(self) -> list[TaskBase]:
