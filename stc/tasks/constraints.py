@@ -474,6 +474,9 @@ class PlaneTask(TaskBase):
         ``None``."""
         if self.switching != "discrete" or self.form != "acceleration":
             return None
+        return self._Lf_phi(robot, m)
+
+    def _Lf_phi(self, robot: Robot, m: Measurement) -> np.ndarray:
         J = robot.frame_jacobian(m.q, self.frame, "world")[:3]
         a0 = robot.frame_jdot_qd(m.q, m.qd, self.frame)[:3]
         return self.normals @ (J @ m.qd) + self.K * (self.normals @ a0)  # 003 eq. (25), d/dt
@@ -485,7 +488,7 @@ class PlaneTask(TaskBase):
                 return self._discrete_velocity(robot, m)[0]
             assert self.Ts is not None
             return next_sample_task(
-                A, self.phi, self.drift(robot, m), self.Ts, self.switching_margin, self.name
+                A, self.phi, self._Lf_phi(robot, m), self.Ts, self.switching_margin, self.name
             )  # phi one tick ahead, module docstring
         if self.form == "velocity":  # phi <= 0 on the commanded qd (003 eq. (17))
             return velocity_constraint_task(A, self.sigma, self.phi, self.activation, self.name)

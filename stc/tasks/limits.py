@@ -141,8 +141,9 @@ class JointLimitTask(TaskBase):
                 return next_sample_velocity_task(
                     A, grad_q, self.sigma(robot, m), self.Ts, self.switching_margin, self.name
                 )
+            Lf = np.concatenate([m.qd, -m.qd])  # drift()
             return next_sample_task(
-                A, self.phi, self.drift(robot, m), self.Ts, self.switching_margin, self.name
+                A, self.phi, Lf, self.Ts, self.switching_margin, self.name
             )  # phi one tick ahead (module docstring)
         if self.form == "velocity":  # phi <= 0 on the commanded qd (003 eq. (25))
             return velocity_constraint_task(
@@ -231,8 +232,9 @@ class JointSpeedLimitTask(TaskBase):
                 return next_sample_velocity_task(
                     sides, np.zeros_like(sides), sigma, self.Ts, self.switching_margin, self.name
                 )
+            Lf = np.zeros(2 * robot.n)  # drift()
             return next_sample_task(
-                sides, self.phi, self.drift(robot, m), self.Ts, self.switching_margin, self.name
+                sides, self.phi, Lf, self.Ts, self.switching_margin, self.name
             )  # |qd_i + Ts qdd_i| <= lim_i - margin (module docstring)
         if self.form == "velocity":  # +-qd_i <= qd_max,i on the command (003 eq. (12))
             eye = np.eye(robot.n)

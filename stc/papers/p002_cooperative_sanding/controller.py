@@ -133,7 +133,7 @@ class CooperativeSanding:
         d_key, n_key, pose_key = SENSING[params.sensing]
         P = params
         # Level 1 (002 eq. (17)-(18)), J_v taken as 002 does: the top rows of the analytic J
-        sw = {"switching": P.switching}
+        sw: dict[str, str | float] = {"switching": P.switching}
         if P.switching == "discrete":
             sw |= {"switching_margin": P.switching_margin, "Ts": self.Ts}
         self.approach = ApproachTask(
