@@ -228,6 +228,30 @@ def test_qp_native_variant_poses_barrier_rows():
     np.testing.assert_allclose(G1, P.K_pc * PC_GRAD @ kin.J)
 
 
+def test_discrete_switching_poses_the_constraints_one_period_ahead():
+    from dataclasses import replace
+
+    Ts = 0.005
+    c = Tracking(ROBOT, replace(P, switching="discrete"), make_resolver("pinv"), Ts)
+    assert c.discrete and c.barriers and not c.native
+    kin = tick_kinematics(ROBOT, Q0, P)
+    B = null_space_basis(kin.J)
+    m = Measurement(0.0, Q0, np.zeros(6))
+    c.reset(m)
+    c._set_reference(kin.p, np.zeros(3))
+    h = c._hierarchy(m, kin, B, np.zeros(2))
+    assert [lv.name for lv in h.levels] == ["pc", "tracking", "rr", "null_space"]
+    pc, rr = h.levels[0].tasks[0], h.levels[2].tasks[0]
+    assert pc.kind == rr.kind == "inequality"
+    np.testing.assert_allclose(pc.A, (P.K_pc + Ts) * PC_GRAD @ kin.J, atol=1e-14)
+    np.testing.assert_allclose(rr.b, -kin.sigma_rr)  # (K + Ts) grad^T qd <= -sigma
+    sol = c.resolver.solve(h)
+    assert sol.found and (pc.A @ sol.x <= pc.b + 1e-9).all()
+    with pytest.raises(ConfigError, match="controller.switching"):
+        Tracking(ROBOT, replace(P, switching="discrete"),
+                 make_resolver("cascade", backend="daqp", qp_native=True), Ts)  # fmt: skip
+
+
 def test_003s_tasks_rows_are_the_derivative_of_their_output_in_qd():
     """NullSpaceTask (``B^T qd = b``) and RedundancyBarrierTask (``phi_RR = A qd - b``, eq.
     (25)) in velocity form, over the five driven joints (the stack takes them as they are)."""
