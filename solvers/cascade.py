@@ -206,7 +206,12 @@ class CascadeResolver:
         """
         k = Z.shape[1]
         r = b - A @ x
-        row = unit_scale(svd.s[0]) if svd.rank else 1.0
+        # one power of two per kept row: the level's largest singular value's, or with
+        # unit_rows each row's own (CascadeResolver); a scalar's product, bitwise, either way
+        if self.unit_rows or not svd.rank:
+            row = np.array([unit_scale(v) for v in svd.s], dtype=float)
+        else:
+            row = np.full(svd.rank, unit_scale(svd.s[0]))
         if self.qp_native:
             # min ||M_r z - r||^2 + w ||V_null^T z||^2  s.t.  G (x + Z z) <= h, with M_r the
             # level's rows truncated by the same rank decision: without an active inequality
@@ -230,10 +235,8 @@ class CascadeResolver:
             G, h = _unit_rows(G_all @ Z / var, h_all - G_all @ x)
             problem = QPProblem(P, q * var, *_no_rows(k), G, h)
             return problem, lambda u: x + Z @ (np.asarray(u) / var)
-        if self.unit_rows and svd.rank:  # one power of two per row (CascadeResolver)
-            row = np.array([unit_scale(v) for v in svd.s])
         if self.form == "reduced":
-            C = svd.U.T @ (A @ Z) * row[:, None] if self.unit_rows else svd.U.T @ (A @ Z) * row
+            C = svd.U.T @ (A @ Z) * row[:, None]
             d = svd.U.T @ r * row
             var = unit_scale(np.abs(d).max())
             problem = QPProblem(np.eye(k), np.zeros(k), C, d * var, *_no_rows(k))
@@ -249,7 +252,7 @@ class CascadeResolver:
             C_level = SVZ * row[:, None]
             d_level = (svd.U.T @ r + SVZ @ x) * row
         else:
-            C_level, d_level = svd.U.T @ A * row, svd.U.T @ b * row
+            C_level, d_level = svd.U.T @ A * row[:, None], svd.U.T @ b * row
         C = np.vstack([*frozen_C, C_level])
         # the level's optimal residual, compressed; every block at unit row scale
         d = np.concatenate([*frozen_d, d_level])
