@@ -101,30 +101,52 @@ def test_no_step_improves_a_level_without_worsening_one_above(seed, profile):
 
 
 def _assert_no_step_improves(h, x, seed):
+    """Random small steps from ``x`` that keep every level above ``k`` as good never lower level
+    ``k``'s objective by more than 1e-9 of it.
+
+    "As good" is decided row by row, not by a tolerance on an upper level's objective: along an
+    upper level's equality or violated row the level worsens at second order while level ``k``
+    gains at first, and a tolerance on the objective (its rounding, relative to it) lets such
+    a step pass (false alarms: seeds 1157 full_rank, 2006 deficient_linked, 22 deficient_linked,
+    where a row met exactly was crossed by 4e-6 under a band of 1.9e-10). So the steps for
+    level ``k`` lie in the null space of the equality and violated rows above, and a step that
+    pushes any other row above further out than it is (a one-sided row met exactly, or one
+    that becomes violated) is skipped."""
     assert np.isfinite(x).all()
     levels = compressed_levels(h, PINV.rtol)
     f = [_level_objective(lv, x) for lv in levels]
-    # a level counts as "as good" at y within the rounding of its objective: relative where it
-    # is large, the square of its rows' rounding where it is met (an absolute 1e-13 let a step
-    # of 1e-7 that worsened a met level by ~1e-14 pass as neutral while its first-order gain
-    # at a level below, ~20 x 1e-7, counted as an improvement: a false alarm, seed 1157)
-    floor = [
-        (1e-12 * (np.linalg.norm(np.vstack([lv.E, lv.G])) * max(1.0, np.linalg.norm(x))
-                  + np.linalg.norm(np.concatenate([lv.e, lv.g])))) ** 2
-        for lv in levels
-    ]  # fmt: skip
     rng = np.random.default_rng(seed ^ 0x5EED)
-    for _ in range(200):
-        y = x + 1e-3 * rng.standard_normal(h.n) * rng.random()
-        for k, lv in enumerate(levels):
+    kept = np.zeros((0, h.n))  # the equality and violated rows above level k
+    one_sided = []  # the other inequality rows above: (G, g, how far out they are at x)
+    for k, lv in enumerate(levels):
+        if kept.shape[0]:
+            _, sv, Vt = np.linalg.svd(kept)
+            Z = Vt[int(np.count_nonzero(sv > 1e-12 * sv[0])) :].T
+        else:
+            Z = np.eye(h.n)
+        for _ in range(200 // len(levels) + 1):
+            if not Z.shape[1]:
+                break
+            y = x + 1e-3 * (Z @ rng.standard_normal(Z.shape[1])) * rng.random()
+            if any(np.any(G @ y - g > out) for G, g, out in one_sided):
+                continue  # a row above pushed out: that level got worse
             fk = _level_objective(lv, y)
             if fk < f[k] - 1e-9 * (1.0 + f[k]):
                 raise AssertionError(f"level {k} improved from {f[k]} to {fk}")
-            if fk > f[k] * (1.0 + 1e-13) + floor[k]:
-                break  # this level got worse: the ones below may do anything
+        slack = lv.G @ x - lv.g
+        violated = slack > 1e-10 * np.linalg.norm(lv.G, axis=1) * max(1.0, np.linalg.norm(x))
+        kept = np.vstack([kept, lv.E, lv.G[violated]])
+        one_sided.append((lv.G[~violated], lv.g[~violated], np.maximum(slack[~violated], 0.0)))
 
 
-@pytest.mark.parametrize("seed, profile", [(1157, "inequality:full_rank")])
+@pytest.mark.parametrize(
+    "seed, profile",
+    [
+        (1157, "inequality:full_rank"),
+        (2006, "inequality:deficient_linked"),
+        (22, "inequality:deficient_linked"),
+    ],
+)
 def test_lexicographic_check_on_a_draw_it_once_misjudged(seed, profile):
     h = draw_hierarchy(np.random.default_rng(seed), profile)
     x = PINV.solve(h).x
