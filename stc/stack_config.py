@@ -166,7 +166,8 @@ def _parameters(cls: type) -> dict[str, inspect.Parameter]:
     params = dict(inspect.signature(cls).parameters)
     if cls is ForceTask:  # the gain law is a table of GainParams here
         params["gains"] = params.pop("gain_law").replace(name="gains")
-    if cls is FrameTask:  # the backward differences' period is the plant's Ts
+    if cls is FrameTask or "switching" in params:
+        # the backward differences' and the next-sample rows' period is the plant's Ts
         params.pop("Ts")
     return params
 
@@ -208,6 +209,8 @@ def build_task(spec, tkey: str, level: int, robot: Robot, Ts: float) -> StackTas
         trajectory = trajectory_from_table(kwargs.pop("target", {}), f"{tkey}.target")
         if "backward" in (kwargs.get("drift"), kwargs.get("target_rates")):
             kwargs["Ts"] = Ts
+    if kwargs.get("switching") == "discrete":  # docs/discrete-switching.md
+        kwargs["Ts"] = Ts
     if cls is PostureTask and "target" in kwargs:
         kwargs["target"] = _posture(kwargs["target"], f"{tkey}.target", robot)
     for k in PER_JOINT.get(kind, ()):

@@ -293,3 +293,13 @@ def test_a_velocity_form_stack_commands_the_joint_velocity():
                                 "orientation": "rpy"}]}]}  # fmt: skip
     with pytest.raises(ConfigError, match="orientation"):
         StackController(robot, StackParams(), make_resolver("pinv"), 0.01, stack=bad)
+
+
+def test_discrete_switching_takes_the_plants_period():
+    limits = {"type": "JointLimitTask", "margin": 0.2, "gain": 1.0, "switching": "discrete"}
+    cs = build_stack(stack_of([limits], [FRAME], [POSTURE]), SAWYER, 0.004)
+    task = cs.stack.levels[0][0]
+    assert task.switching == "discrete" and task.Ts == 0.004
+    # Ts is the plant's, not a key of the table
+    table = stack_of([{**limits, "Ts": 0.01}], [FRAME])
+    assert error(table).key == "stack.level[0].task[0].Ts"
