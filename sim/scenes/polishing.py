@@ -33,6 +33,7 @@ import numpy as np
 from sim.model import ArmSpec
 from sim.scenes import register_scene
 from sim.scenes.base import mocap_path
+from sim.scenes.compliant_plate import add_compliant_plate
 from sim.scenes.moving_base import JointedBase
 from stc.errors import ConfigError
 from stc.validate import require
@@ -199,33 +200,7 @@ class PolishingScene:
             base = self._jointed.build(arm.spec)
         else:
             base = arm.spec.worldbody.add_body(name="plate_base", mocap=True, pos=pos, quat=quat)
-        # the plate hangs half a thickness below the base so that qpos = 0 is the unloaded top
-        lx, ly, h = c.size
-        plate = base.add_body(name="plate", pos=[0, 0, -h / 2], gravcomp=1.0)  # F = k x exactly
-        joint = plate.add_joint(
-            name="plate_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1]
-        )
-        joint.stiffness[0], joint.damping[0] = c.stiffness, c.damping
-        plate.add_geom(
-            name="plate",
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[lx / 2, ly / 2, h / 2],
-            density=c.density,
-            contype=0,  # only the explicit pair below touches the plate
-            conaffinity=0,
-            rgba=[0.75, 0.85, 0.95, 0.6],
-        )
-        mu = c.friction
-        arm.spec.add_pair(
-            name="tip_plate",
-            geomname1=arm.tip_geom,
-            geomname2="plate",
-            condim=3,
-            friction=[mu, mu, 0.005, 0.0001, 0.0001],
-            solref=list(c.solref),
-            solimp=list(c.solimp),
-            solreffriction=list(c.solreffriction),
-        )
+        add_compliant_plate(base, arm, c, "plate")
         self._tip_name = arm.tip_site
 
     def bind(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:

@@ -32,6 +32,7 @@ import numpy as np
 
 from sim.arm import ArmSpec, pose
 from sim.scenes import register_scene
+from sim.scenes.compliant_plate import add_compliant_plate
 from stc.errors import ConfigError, InputTypeError
 from stc.robot import Robot
 from stc.validate import require
@@ -106,33 +107,7 @@ class SurfaceScene:
         c = self.config
         pos, quat = pose(self.plate_frame(arm.robot))
         base = arm.spec.worldbody.add_body(name="surface_base", pos=pos, quat=quat)
-        lx, ly, h = c.size
-        # the plate's centre hangs half a thickness below the base: qpos = 0 is the unloaded top
-        plate = base.add_body(name="surface", pos=[0, 0, -h / 2], gravcomp=1.0)  # F = k x
-        joint = plate.add_joint(
-            name="surface_slide", type=mujoco.mjtJoint.mjJNT_SLIDE, axis=[0, 0, 1]
-        )
-        joint.stiffness[0], joint.damping[0] = c.stiffness, c.damping
-        plate.add_geom(
-            name="surface",
-            type=mujoco.mjtGeom.mjGEOM_BOX,
-            size=[lx / 2, ly / 2, h / 2],
-            density=c.density,
-            contype=0,  # only the explicit pair below touches the plate
-            conaffinity=0,
-            rgba=[0.75, 0.85, 0.95, 0.6],
-        )
-        mu = c.friction
-        arm.spec.add_pair(
-            name="tip_surface",
-            geomname1=arm.tip_geom,
-            geomname2="surface",
-            condim=3,
-            friction=[mu, mu, 0.005, 0.0001, 0.0001],
-            solref=list(c.solref),
-            solimp=list(c.solimp),
-            solreffriction=list(c.solreffriction),
-        )
+        add_compliant_plate(base, arm, c, "surface")
         self._tip_name = arm.tip_site
 
     def bind(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
