@@ -70,10 +70,13 @@ def test_ur5_stack_runs(tmp_path):
 
 
 @needs_robots
-def test_equiv_config_replays_every_tick(tmp_path):
+def test_equiv_config_replays_every_tick(tmp_path, capsys):
     args = ["equiv", "--config", str(CONFIGS / "stack_panda.toml"), "--backend", "daqp"]
     args += ["--backend", "quadprog", "--set", "scenario.duration_s=1.0", "--out", str(tmp_path)]
     assert main(args) == 0
+    # the replays show their progress too (minutes with inequality rows): one step per resolver
+    err = capsys.readouterr().err
+    assert "replay: 3/3" in err and "cascade:quadprog" in err, err
     data = json.loads((tmp_path / "equiv.json").read_text())
     assert data["closed_loop"]["ticks"] == 50 and data["tolerance"] == 1e-9
     assert set(data["backends"]) == {"cascade:daqp", "cascade:quadprog"}

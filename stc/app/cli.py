@@ -102,8 +102,10 @@ def _equiv_closed_loop(args, cfg, out: Path, forms, tol: float) -> int:
     from stc.app.equiv_loop import closed_loop_equivalence
     from stc.app.progress import Progress
 
-    with Progress("closed loop") as bar:
-        results, run = closed_loop_equivalence(cfg, args.backend or None, forms, progress=bar)
+    with Progress("closed loop") as bar, Progress("replay") as replays:
+        results, run = closed_loop_equivalence(
+            cfg, args.backend or None, forms, progress=bar, replay_progress=replays
+        )
     print(format_table(results, tol))
     ok = all(passes(e, tol) for e in results.values())
     data = {"tolerance": tol, "rtol": cfg.resolver.rtol, "closed_loop": run, "backends": results}

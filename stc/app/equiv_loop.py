@@ -31,16 +31,21 @@ def closed_loop_equivalence(
     backends: Iterable[str] | None = None,
     forms: Iterable[str] = ("reduced",),
     progress: Callable[[int, int], None] | None = None,
+    replay_progress: Callable[[int, int, str], None] | None = None,
 ) -> tuple[dict, dict]:
     """``(results, run)``: per resolver the entry :func:`solvers.equivalence.format_table`
     reads, and what the closed loop was (ticks, main resolver, ticks the main run left
-    unsolved: those have nothing to compare against and are skipped)."""
+    unsolved: those have nothing to compare against and are skipped). ``progress`` follows
+    the closed loop's ticks, ``replay_progress(done, total, note)`` the replays (one step for
+    the rank decision's reference, one per resolver: with inequality rows a replay takes
+    minutes)."""
     preflight(cfg)
     main = cfg.resolver
     plant, controller, recorder, safety = build_closed_loop(cfg, main, record=True)
     total = run_ticks(cfg, plant.config.Ts)
     run_loop(plant, controller, cfg.scenario.duration_s, progress=progress, safety=safety)
     ticks = recorder.ticks
+    say = replay_progress or (lambda done, total, note: None)
     exact = PinvResolver(rtol=0.0)
     truncated = [  # ticks where the rank decision of rtol changes the answer (as the draws)
         sol.found and relative_disagreement(exact.solve(h).x, sol.x) > 1e-6 for h, sol in ticks
@@ -57,7 +62,9 @@ def closed_loop_equivalence(
     if not resolvers:
         raise ConfigError("equiv.backend", f"no resolver to check for backends {names}")
     results = {}
-    for key, r in resolvers.items():
+    steps = len(resolvers) + 1
+    say(1, steps, "rank decision (pinv, rtol = 0)")
+    for done, (key, r) in enumerate(resolvers.items(), start=2):
         rep = replay(ticks, r)
         trunc = replay([t for t, tr in zip(ticks, truncated, strict=True) if tr], r)
         results[key] = {
@@ -71,6 +78,7 @@ def closed_loop_equivalence(
             "worst_profile": f"tick {rep['worst_tick']}",
             "accuracy": getattr(r, "accuracy", 0.0),
         }
+        say(done, steps, key)
     run = {
         "scenario": cfg.scenario.name,
         "controller": cfg.scenario.controller,
