@@ -145,3 +145,34 @@ def test_bench_config_names_why_a_stack_has_no_peers(tmp_path):
     controller = build_closed_loop(cfg, cfg.resolver)[1]
     ok, why = peer_expressible(controller)
     assert not ok and "ForceTask" in why
+
+
+@needs_robots
+def test_equiv_config_replays_inequality_rows_and_skips_the_backends_without_them(tmp_path):
+    # the Panda stack with joint limits posed for the next sample (inequality rows at every
+    # tick): daqp replays them, the compiled daqp-c (equality rows only) is reported skipped
+    text = (CONFIGS / "stack_panda.toml").read_text()
+    text += (
+        '\n[[stack.level]]\n[[stack.level.task]]\ntype = "JointLimitTask"\nmargin = 0.2\n'
+        'gain = 1.0\nswitching = "discrete"\n'
+    )
+    cfg = tmp_path / "discrete.toml"
+    cfg.write_text(text)
+    args = ["equiv", "--config", str(cfg), "--backend", "daqp", "--backend", "daqp-c"]
+    args += ["--set", "scenario.duration_s=0.5", "--out", str(tmp_path / "out")]
+    assert main(args) == 0
+    data = json.loads((tmp_path / "out" / "equiv.json").read_text())
+    assert data["backends"]["cascade:daqp-c"] == {"skipped": "capabilities: no inequality_rows"}
+    daqp = data["backends"]["cascade:daqp"]
+    assert daqp["draws"] == 25 and daqp["failures"] == 0 and daqp["max_rel"] < 1e-9
+
+
+def test_a_compare_run_that_cannot_take_the_config_is_named(tmp_path, capsys):
+    # 003 in discrete switching poses inequality rows; its QP-native compare run cannot: the
+    # error names the compare entry, before anything is run or written
+    args = ["run", str(CONFIGS / "spray_puma560.toml"), "--set", "controller.switching=discrete"]
+    assert main([*args, "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err
+    assert "compare.closed_loop[1]" in err and "'cascade:daqp:native'" in err, err
+    out = tmp_path / "out"
+    assert not out.exists() or {p.name for p in out.iterdir()} <= {".stc.lock"}

@@ -45,8 +45,14 @@ def preflight(cfg: Config) -> None:
     plant = build_closed_loop(cfg, main)[0]
     run_ticks(cfg, plant.config.Ts)
     for i, spec in enumerate(cfg.compare.closed_loop):
-        with _named(f"compare.closed_loop[{i}]"):
-            build_closed_loop(cfg, resolver_from_spec(spec, main.rtol))
+        key = f"compare.closed_loop[{i}]"
+        with _named(key):
+            try:
+                build_closed_loop(cfg, resolver_from_spec(spec, main.rtol))
+            except ConfigError as exc:  # the run's resolver and the config disagree: name both
+                if exc.key == key:
+                    raise
+                raise ConfigError(key, f"{spec!r} cannot run this config: {exc}") from exc
     for backend in replay_backends(cfg.compare.replay, main.form):
         with _named("compare.replay"):
             cascade_resolver(backend, rtol=main.rtol, form=main.form)

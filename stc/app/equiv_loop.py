@@ -51,9 +51,19 @@ def closed_loop_equivalence(
         sol.found and relative_disagreement(exact.solve(h).x, sol.x) > 1e-6 for h, sol in ticks
     ]
     names = list(backends) if backends is not None else available() + compiled_cascades()
+    # a run with inequality rows (switching = "discrete") is replayed by the backends that
+    # take them; the others are reported skipped, as in the random draws' profile
+    rows = any(h.has_inequalities for h, _ in ticks)
+    takes = [b for b in names if capabilities(b).inequality_rows or not rows]
+    skipped = {
+        resolver_key(b, f): {"skipped": "capabilities: no inequality_rows"}
+        for b in names
+        for f in forms
+        if b not in takes and f in capabilities(b).forms
+    }
     resolvers: dict[str, Resolver] = {
         resolver_key(b, f): cascade_resolver(b, rtol=main.rtol, form=f)
-        for b in names
+        for b in takes
         for f in forms
         if f in capabilities(b).forms
     }
@@ -79,6 +89,7 @@ def closed_loop_equivalence(
             "accuracy": getattr(r, "accuracy", 0.0),
         }
         say(done, steps, key)
+    results.update(skipped)
     run = {
         "scenario": cfg.scenario.name,
         "controller": cfg.scenario.controller,
