@@ -240,13 +240,27 @@ def test_discrete_switching_poses_the_constraints_one_period_ahead():
     c.reset(m)
     c._set_reference(kin.p, np.zeros(3))
     h = c._hierarchy(m, kin, B, np.zeros(2))
-    assert [lv.name for lv in h.levels] == ["pc", "tracking", "rr", "null_space"]
-    pc, rr = h.levels[0].tasks[0], h.levels[2].tasks[0]
-    assert pc.kind == rr.kind == "inequality"
+    assert [lv.name for lv in h.levels] == ["pc+joint_speed", "tracking", "rr", "null_space"]
+    (pc, speed), rr = h.levels[0].tasks, h.levels[2].tasks[0]
+    assert pc.kind == rr.kind == speed.kind == "inequality"
     np.testing.assert_allclose(pc.A, (P.K_pc + Ts) * PC_GRAD @ kin.J, atol=1e-14)
     np.testing.assert_allclose(rr.b, -kin.sigma_rr)  # (K + Ts) grad^T qd <= -sigma
+    # |qd| <= qd_max (003 section 7.3 v) on the five driven joints (the held sixth's rows
+    # have no column in the stack)
+    np.testing.assert_array_equal(speed.A, np.vstack([np.eye(6), -np.eye(6)])[:, :5])
+    np.testing.assert_array_equal(speed.b[[*range(5), *range(6, 11)]], np.r_[P.qd_max, P.qd_max])
     sol = c.resolver.solve(h)
     assert sol.found and (pc.A @ sol.x <= pc.b + 1e-9).all()
+    # a reference far away asks for more than the limits allow: the rows bind, tracking yields
+    c._set_reference(kin.p, np.array([0.0, 5.0, 5.0]))
+    fast = c.resolver.solve(c._hierarchy(m, kin, B, np.zeros(2)))
+    free = np.linalg.lstsq(kin.J, np.array([0.0, 5.0, 5.0]) * 1.0, rcond=None)[0]
+    assert np.abs(free).max() > 1.0 and fast.found
+    assert np.abs(fast.x).max() <= max(P.qd_max) + 1e-9
+    assert np.isclose(np.abs(fast.x).max(), 1.0)  # bound, not merely slow
+    with pytest.raises(ConfigError, match="controller.speed_margin"):
+        Tracking(ROBOT, replace(P, switching="discrete", speed_margin=-0.1),
+                 make_resolver("pinv"), Ts)  # fmt: skip
     with pytest.raises(ConfigError, match="controller.switching"):
         Tracking(ROBOT, replace(P, switching="discrete"),
                  make_resolver("cascade", backend="daqp", qp_native=True), Ts)  # fmt: skip

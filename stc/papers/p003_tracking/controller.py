@@ -34,8 +34,9 @@ inequality rows (the pinv, the cascade): the PC and RR constraints replace the P
 well, posed one robot period ``Ts`` ahead (the readings, hence ``q``, change once per robot
 period): ``(K + Ts) grad^T qd <= -sigma`` (003 eq. (17), (25) at ``q + Ts qd``), inequality rows
 present at every solve, each constraint set on a level of its own above the task it guards, so
-that it is hard: PC, tracking, RR, null space. The SAA is kept, on ``J qd_d`` as in the
-QP-native variant.
+that it is hard: PC with the joint speed limits ``|qd| <= qd_max - speed_margin`` (003
+section 7.3 v, which in the paper only the SAA serves), tracking, RR, null space. The SAA is
+kept, on ``J qd_d`` as in the QP-native variant.
 """
 
 from __future__ import annotations
@@ -56,7 +57,7 @@ from stc.papers.p003_tracking.sm import (
 )
 from stc.papers.p003_tracking.tasks import NullSpaceTask, RedundancyBarrierTask
 from stc.robot import Robot
-from stc.tasks import FrameTask, PlaneTask, Stack, TaskBase
+from stc.tasks import FrameTask, JointSpeedLimitTask, PlaneTask, Stack, TaskBase
 
 TASK_DIM = 3  # the tracked point [x y z] (003 section 7): m = 3, redundancy n - m
 
@@ -131,7 +132,17 @@ class Tracking:
                 switching="discrete", Ts=self.Ts,
             )  # fmt: skip
             self.rr = RedundancyBarrierTask(self.K_rr, "rr", switching="discrete", Ts=self.Ts)
-            levels = [[self.pc], [self.track], [self.rr], [self.null]]
+            # the joint speed limit qd_max (003 section 7.3 v) as a hard row beside PC: the
+            # SAA only slows the path, so without it the joints ran 12.7 % over (sensed qd).
+            # |qd| <= qd_max on the commanded velocity (held for the robot period); the held
+            # joints' rows have zero columns in the stack
+            limit = np.ones(robot.n) * max(P.qd_max)
+            limit[:n] = P.qd_max
+            self.speed = JointSpeedLimitTask(
+                limit=limit, form="velocity", name="joint_speed", switching="discrete",
+                Ts=self.Ts, switching_margin=P.speed_margin,
+            )  # fmt: skip
+            levels = [[self.pc, self.speed], [self.track], [self.rr], [self.null]]
         self.stack = Stack(levels, joints=range(n))  # joint 6 held (003 section 7)
 
     @property

@@ -71,6 +71,8 @@ class TrackingParams:
     # "paper": PCA and RRS (003's sliding-mode supervisors); "discrete": the PC and RR constraints
     # posed for the next robot sample as inequality rows of the hierarchy (the controller)
     switching: str = "paper"
+    # discrete only: the joint speed rows' margin below qd_max (rad/s), for the servo's lag
+    speed_margin: float = 0.0
     align_basis: bool = True  # keep B continuous between ticks (tracking.null_space_basis)
     transient_error_m: float = 0.005  # metrics only: spray on below this error
 
@@ -118,6 +120,12 @@ class TrackingParams:
         if self.switching not in ("paper", "discrete"):
             raise ConfigError(
                 "controller.switching", f"must be 'paper' or 'discrete', got {self.switching!r}"
+            )
+        margin = self.speed_margin
+        if not (isinstance(margin, int | float) and 0.0 <= margin < min(self.qd_max)):
+            raise ConfigError(
+                "controller.speed_margin",
+                f"must be a number in [0, min(qd_max) = {min(self.qd_max)}), got {margin!r}",
             )
         if self.rr_velocity not in ("measured", "commanded"):
             raise ConfigError(
