@@ -1,6 +1,7 @@
 """`stc bench --quick`: the documented bench.json schema (no timing asserts: shared machines)."""
 
 import json
+import math
 
 from stc.app.cli import main
 
@@ -20,7 +21,26 @@ def test_quick_bench_writes_the_schema(tmp_path):
     assert all(c["median_us"] > 0 for c in data["cases"])
     assert data["machine"]["versions"]["numpy"]
     assert (tmp_path / "bench.png").stat().st_size > 0
-    assert len(data["targets"]) == 12
+    assert len(data["targets"]) == 23
+    # the figures the targets read, measured by the quick run too: every target judged
+    assert all(isinstance(t["met"], bool) for t in data["targets"]), [
+        t["target"] for t in data["targets"] if not isinstance(t["met"], bool)
+    ]
+    loop = data["closed_loop"]
+    for key in ("realtime_factor", "realtime_factor_c", "realtime_factor_compiled_c",
+                "physics_only_factor"):  # fmt: skip
+        assert math.isfinite(loop[key]) and loop[key] > 0, key
+    pinv_ticks = {c["name"]: c for c in data["cases"] if c["resolver"] == "pinv"}
+    for paper in ("000", "001", "002", "003"):
+        c = pinv_ticks[f"tick_{paper}"]
+        assert math.isfinite(c["tick_over_solve"]) and c["median_us"] > 0, paper
+    stack = data["stack"]
+    assert stack["config"]["levels"] == 2 and stack["config"]["recorded_ticks"] == 100
+    assert stack["compiled_rows"]["failures"] == 0
+    whole = {t["name"]: t for t in stack["ticks"]}
+    for name in ("stc tick pinv", "stc compiled tick pinv", "stc compiled tick pinv unchecked"):
+        assert whole[name]["p99_us"] >= whole[name]["median_us"] > 0, name
+    assert {"stc tick pinv", "stc compiled tick pinv"} <= set(stack["tick_ratios"]["pink tick"])
     tick = next(c for c in data["cases"] if c["name"] == "tick_000" and c["resolver"] == "pinv")
     assert tick["tick_over_solve"] > 1.0  # the tick contains its solve
     solve = [c for c in data["cases"] if c["name"] == "solve_000"]
@@ -61,3 +81,53 @@ def test_tick_stats_drop_the_warmup_and_relate_tick_to_solve():
     stats = tick_stats(step_ns, [5.0] * 105, repeats=4, warmup=5)
     assert stats["median_us"] == 20.0 and stats["ticks"] == 100
     assert stats["tick_over_solve"] == 4.0 and stats["spread"] == 0.0
+
+
+def test_the_issue_targets_on_loop_ticks_and_stack_are_judged_or_not_measured():
+    from stc.app.bench.targets import evaluate
+
+    def tick(paper, median, ratio):
+        return {"name": f"tick_{paper}", "resolver": "pinv", "n": 7, "levels": 3,
+                "median_us": median, "tick_over_solve": ratio}  # fmt: skip
+
+    def whole(name, median, p99):
+        return {"name": name, "median_us": median, "p99_us": p99}
+
+    data = {
+        "cases": [tick("000", 20.0, 1.5), tick("001", 30.0, 2.5), tick("003", 90.0, 1.9)],
+        "peers": [],
+        "closed_loop": {"realtime_factor": 12.0, "realtime_factor_c": 60.0,
+                        "realtime_factor_compiled_c": 70.0, "physics_only_factor": 80.0},
+        "stack": {
+            "ticks": [whole("stc tick pinv", 100.0, 200.0),
+                      whole("stc compiled tick pinv", 10.0, 40.0),
+                      whole("stc compiled tick pinv unchecked", 10.0, 20.0),
+                      whole("pink tick", 150.0, 300.0)],
+            "tick_ratios": {"pink tick": {"stc tick pinv": {"median": 1.5},
+                                          "stc compiled tick pinv": {"median": 15.0}}},
+        },
+    }  # fmt: skip
+    got = {t["target"]: t for t in evaluate(data)}
+    met = {k: t["met"] for k, t in got.items()}
+    assert met["000 tick / its solve (pinv, closed loop)"] is True
+    assert met["001 tick / its solve (pinv, closed loop)"] is False  # 2.5 > 2
+    assert met["002 tick / its solve (pinv, closed loop)"] == "not measured"
+    assert met["003 tick / its solve (pinv, closed loop)"] is True
+    assert met["003 tick median (pinv, closed loop) [us]"] is True  # 90 <= 100
+    assert met["closed loop 000, Python tick, python engine [x real time]"] is False  # 12 < 50
+    assert met["closed loop 000, Python tick, c engine [x real time]"] is True  # 60 >= 50
+    compiled = got["closed loop 000, compiled tick / bare physics"]
+    assert compiled["measured"] == 70.0 / 80.0 and compiled["met"] is True  # 0.875 >= 0.8
+    assert met["pink tick / stc compiled stack tick (pinv)"] is True  # 15x
+    assert met["pink tick / stc stack tick (pinv, Python rows)"] is False  # 1.5x
+    assert met["stc compiled stack tick p99 / median"] is False  # 4x
+    assert met["stc compiled stack tick, unchecked, p99 / median"] is True  # 2x
+    # the compiled-tick loop not measured (no C compiler), no stack bench: not measured
+    del data["closed_loop"]["realtime_factor_compiled_c"]
+    del data["stack"]
+    met = {t["target"]: t["met"] for t in evaluate(data)}
+    assert met["closed loop 000, compiled tick / bare physics"] == "not measured"
+    for key in ("pink tick / stc compiled stack tick (pinv)",
+                "stc compiled stack tick p99 / median"):  # fmt: skip
+        assert met[key] == "not measured"
+    assert met["closed loop 000, Python tick, c engine [x real time]"] is True

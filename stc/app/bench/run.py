@@ -21,6 +21,7 @@ from stc.app.bench.cases import (
     timed_interleaved,
 )
 from stc.app.bench.peers import peer_callables
+from stc.app.bench.stack import stack_ik_config, stack_tick_bench
 from stc.app.bench.targets import evaluate
 from stc.app.bench.ticks import PAPER_CONFIGS, paper_tick
 from stc.atomic import write_json_atomic
@@ -71,16 +72,17 @@ def solve_and_peer_cases(quick: bool, count: int, repeats: int) -> tuple[list[di
 
 
 def tick_cases(quick: bool, repeats: int) -> list[dict]:
-    """(b) the full control tick of each paper controller, timed inside its closed loop."""
+    """(b) the full control tick of each paper controller, timed inside its closed loop: every
+    paper with every resolver (pinv, cascade:daqp, the compiled cascades); with ``quick``, 000
+    with every resolver and the others with pinv only (their targets read the pinv tick)."""
     ticks = 100 if quick else 500
-    papers = ("000",) if quick else tuple(PAPER_CONFIGS)
     from solvers.registry import compiled_cascades
 
     resolvers = [ResolverConfig(), ResolverConfig(method="cascade", backend="daqp")]
     resolvers += [ResolverConfig(method="cascade", backend=b) for b in compiled_cascades()]
     cases = []
-    for paper in papers:
-        for rcfg in resolvers:
+    for paper in PAPER_CONFIGS:
+        for rcfg in resolvers if paper == "000" or not quick else resolvers[:1]:
             c = paper_tick(paper, rcfg, ticks, repeats)
             cases.append(c)
             _say(f"  tick_{paper}  {c['resolver']:28s} {c['median_us']:9.1f} us "
@@ -143,35 +145,49 @@ def scaling_cases(quick: bool, repeats: int) -> tuple[list[dict], dict]:
 
 
 def closed_loop_speed(seconds: float) -> dict:
-    """Simulated seconds per wall second of the 000 polishing run (pinv), per plant engine,
-    and of bare physics on the same scene in contact (docs/performance.md)."""
+    """Simulated seconds per wall second of the 000 polishing run (pinv), per plant engine with
+    the Python tick, with the compiled tick (stc.codegen) on the "c" engine, and of bare physics
+    on the same scene in contact (docs/performance.md). Without a C compiler the compiled-tick
+    loop is not measured: its keys are absent and ``compiled_not_measured`` says why."""
     from sim.loop import run_loop
     from sim.plant import Plant, PlantConfig
     from sim.plant_engine import physics_only_factor
     from sim.scenes import make_scene
+    from stc.codegen.compiled_tick import CompiledTick000
     from stc.config import build_dataclass, load_config
+    from stc.errors import CompileError
     from stc.papers.p000_polishing.controller import SurfaceTreatment, SurfaceTreatmentParams
 
     cfg = load_config(Path(__file__).parents[3] / "examples/configs/polishing_sawyer.toml")
     out: dict = {}
-    for engine in ("python", "c"):
+    # the default engine keeps the old keys; (engine, tick, key suffix)
+    variants = (("python", "python", ""), ("c", "python", "_c"), ("c", "compiled", "_compiled_c"))
+    for engine, tick, key in variants:
         table = {**cfg.plant, "engine": engine}
         plant = Plant(
             make_scene("polishing", cfg.scene), build_dataclass(PlantConfig, table, "plant")
         )
         params = build_dataclass(SurfaceTreatmentParams, cfg.controller, "controller")
         ctrl = SurfaceTreatment(plant.robot, params, make_resolver("pinv"), plant.config.Ts)
+        if tick == "compiled":
+            try:
+                ctrl = CompiledTick000(ctrl)  # type: ignore[assignment]  # a drop-in
+            except CompileError as exc:
+                out["compiled_not_measured"] = str(exc)
+                _say(f"  closed loop polishing, compiled tick: not measured ({exc})")
+                continue
         result = run_loop(plant, ctrl, seconds)
         steps = result.ticks * plant.substeps
-        key = "" if engine == "python" else "_c"  # the default engine keeps the old keys
         out.update({f"sim_s{key}": result.sim_time_s, f"wall_s{key}": result.wall_time_s,
                     f"realtime_factor{key}": result.realtime_factor,
                     f"physics_steps_per_s{key}": steps / result.wall_time_s})  # fmt: skip
-        _say(f"  closed loop polishing ({engine} engine): {result.realtime_factor:.1f} x real "
-             f"time, {steps / result.wall_time_s:.0f} physics steps/s")  # fmt: skip
-    # bare mj_step from the end of the run: the tool pressed on the sheet
-    out["physics_only_factor"] = physics_only_factor(plant.model, plant.data, seconds)
-    _say(f"  bare physics, same scene in contact: {out['physics_only_factor']:.1f} x real time")
+        _say(f"  closed loop polishing ({engine} engine, {tick} tick): "
+             f"{result.realtime_factor:.1f} x real time, "
+             f"{steps / result.wall_time_s:.0f} physics steps/s")  # fmt: skip
+        if key == "_c":  # bare mj_step from the end of the run: the tool pressed on the sheet
+            out["physics_only_factor"] = physics_only_factor(plant.model, plant.data, seconds)
+            _say(f"  bare physics, same scene in contact: {out['physics_only_factor']:.1f} x "
+                 "real time")  # fmt: skip
     return out
 
 
@@ -190,6 +206,7 @@ def run_bench(out: Path, quick: bool) -> dict:
         "scaling_exponent": fits,
         "peers": peers,
         "closed_loop": closed_loop_speed(2.0 if quick else 10.0),
+        "stack": stack_tick_bench(stack_ik_config(), quick),
     }
     data["targets"] = evaluate(data)
     data["wall_s"] = time.time() - t0

@@ -107,6 +107,44 @@ def _whole_ticks(cfg: Config, robot, controller, ms, repeats: int, peers_ok: boo
     return {"ticks": ticks, "tick_ratios": ratios, "compiled_rows": certificate}
 
 
+#: the frame + posture stack of plain `stc bench` (the problem pink and mink pose)
+STACK_IK_CONFIG = Path(__file__).parents[3] / "examples" / "configs" / "stack_panda_ik.toml"
+
+
+def stack_ik_config() -> Config:
+    """:data:`STACK_IK_CONFIG` on the Panda, or, without example-robot-data, the same stack on
+    the Sawyer (tool frame ``tool``, built in)."""
+    import tomllib
+
+    from stc.config import load_config
+    from stc.errors import MissingExtra
+    from stc.robots.example_robots import urdf_path
+
+    data = tomllib.loads(STACK_IK_CONFIG.read_text(encoding="utf-8"))
+    try:
+        urdf_path("panda")
+    except MissingExtra:
+        data["robot"] = {"name": "sawyer", "options": {"tool_length": 0.032}}
+    return load_config(data)
+
+
+def stack_tick_bench(cfg: Config, quick: bool) -> dict:
+    """The whole ticks alone (no solve or closed-loop tick cases), for plain `stc bench`: the
+    config, stc's stack tick per variant, pink's and mink's, ``pink tick / stc tick``."""
+    preflight(cfg)
+    ticks, repeats = TICKS[quick], 3 if quick else 5
+    _say(f"  stack tick ({cfg.scenario.name}/{cfg.scenario.controller}): recording ...")
+    robot, controller, recorded, measurements = _record(cfg, ticks)
+    ok, why = peer_expressible(controller)
+    if not ok:
+        _say(f"  peers     not timed: {why}")
+    whole = _whole_ticks(cfg, robot, controller, measurements, repeats, ok)
+    config = {"path": str(STACK_IK_CONFIG.name), "robot": robot.name, "n": robot.n,
+              "levels": len(recorded[0][0].levels) if recorded else 0,
+              "recorded_ticks": len(measurements)}  # fmt: skip
+    return {"config": config, "peers_skipped": why, **whole}
+
+
 def run_stack_bench(cfg: Config, out: Path, quick: bool) -> dict:
     """The job (module docstring); writes and returns ``bench.json``'s data."""
     t0 = time.time()
