@@ -2,6 +2,8 @@
 
 import json
 import math
+import os
+import shutil
 
 from stc.app.cli import main
 
@@ -23,28 +25,34 @@ def test_quick_bench_writes_the_schema(tmp_path):
     assert (tmp_path / "bench.png").stat().st_size > 0
     assert len(data["targets"]) == 23
     # the figures the targets read, measured by the quick run too: every target judged
-    assert all(isinstance(t["met"], bool) for t in data["targets"]), [
-        t["target"] for t in data["targets"] if not isinstance(t["met"], bool)
-    ]
+    unmeasured = {t["target"] for t in data["targets"] if not isinstance(t["met"], bool)}
+    compiler = shutil.which(os.environ.get("CC", "cc").split()[0])
+    if "pink.solve_ik" in {p["name"] for p in data["peers"]} and compiler:
+        assert not unmeasured  # with pink and a C compiler (CI, here), every target is judged
+    tick = next(c for c in data["cases"] if c["name"] == "tick_000" and c["resolver"] == "pinv")
+    assert tick["tick_over_solve"] > 1.0  # the tick contains its solve
+    solve = [c for c in data["cases"] if c["name"] == "solve_000"]
+    assert all(c["max_rel_vs_pinv"] <= 1e-8 for c in solve)  # every backend agrees with pinv
     loop = data["closed_loop"]
-    for key in ("realtime_factor", "realtime_factor_c", "realtime_factor_compiled_c",
-                "physics_only_factor"):  # fmt: skip
-        assert math.isfinite(loop[key]) and loop[key] > 0, key
+    keys = ["realtime_factor", "realtime_factor_c", "physics_only_factor"]
+    keys += ["realtime_factor_compiled_c"] if compiler else []
+    assert all(math.isfinite(loop[k]) and loop[k] > 0 for k in keys), loop
     pinv_ticks = {c["name"]: c for c in data["cases"] if c["resolver"] == "pinv"}
     for paper in ("000", "001", "002", "003"):
         c = pinv_ticks[f"tick_{paper}"]
         assert math.isfinite(c["tick_over_solve"]) and c["median_us"] > 0, paper
     stack = data["stack"]
+    if "not_measured" in stack:  # no C compiler for the compiled rows: said, not timed
+        assert not compiler
+        return
     assert stack["config"]["levels"] == 2 and stack["config"]["recorded_ticks"] == 100
     assert stack["compiled_rows"]["failures"] == 0
     whole = {t["name"]: t for t in stack["ticks"]}
     for name in ("stc tick pinv", "stc compiled tick pinv", "stc compiled tick pinv unchecked"):
         assert whole[name]["p99_us"] >= whole[name]["median_us"] > 0, name
-    assert {"stc tick pinv", "stc compiled tick pinv"} <= set(stack["tick_ratios"]["pink tick"])
-    tick = next(c for c in data["cases"] if c["name"] == "tick_000" and c["resolver"] == "pinv")
-    assert tick["tick_over_solve"] > 1.0  # the tick contains its solve
-    solve = [c for c in data["cases"] if c["name"] == "solve_000"]
-    assert all(c["max_rel_vs_pinv"] <= 1e-8 for c in solve)  # every backend agrees with pinv
+    if "pink tick" in whole:
+        ratios = stack["tick_ratios"]["pink tick"]
+        assert {"stc tick pinv", "stc compiled tick pinv"} <= set(ratios)
 
 
 def test_targets_are_judged_from_the_figures_and_missing_ones_are_not_met():

@@ -41,6 +41,7 @@ from stc.app.bench.ticks import config_tick
 from stc.app.build import build_closed_loop, preflight
 from stc.atomic import write_json_atomic
 from stc.config import Config, ResolverConfig
+from stc.errors import CompileError
 from stc.hierarchy import Resolver, Solution
 from stc.tasks import FrameTask, PostureTask
 
@@ -130,18 +131,24 @@ def stack_ik_config() -> Config:
 
 def stack_tick_bench(cfg: Config, quick: bool) -> dict:
     """The whole ticks alone (no solve or closed-loop tick cases), for plain `stc bench`: the
-    config, stc's stack tick per variant, pink's and mink's, ``pink tick / stc tick``."""
-    preflight(cfg)
+    config, stc's stack tick per variant, pink's and mink's, ``pink tick / stc tick``. Without a
+    C compiler (the compiled rows, the config's own ``compiled = true``): ``not_measured``."""
     ticks, repeats = TICKS[quick], 3 if quick else 5
     _say(f"  stack tick ({cfg.scenario.name}/{cfg.scenario.controller}): recording ...")
-    robot, controller, recorded, measurements = _record(cfg, ticks)
-    ok, why = peer_expressible(controller)
-    if not ok:
-        _say(f"  peers     not timed: {why}")
-    whole = _whole_ticks(cfg, robot, controller, measurements, repeats, ok)
-    config = {"path": str(STACK_IK_CONFIG.name), "robot": robot.name, "n": robot.n,
-              "levels": len(recorded[0][0].levels) if recorded else 0,
-              "recorded_ticks": len(measurements)}  # fmt: skip
+    config: dict = {"path": STACK_IK_CONFIG.name}
+    try:
+        preflight(cfg)
+        robot, controller, recorded, measurements = _record(cfg, ticks)
+        config.update({"robot": robot.name, "n": robot.n,
+                       "levels": len(recorded[0][0].levels) if recorded else 0,
+                       "recorded_ticks": len(measurements)})  # fmt: skip
+        ok, why = peer_expressible(controller)
+        if not ok:
+            _say(f"  peers     not timed: {why}")
+        whole = _whole_ticks(cfg, robot, controller, measurements, repeats, ok)
+    except CompileError as exc:  # the compiled rows need a C compiler: the stack tick unmeasured
+        _say(f"  stack tick: not measured ({exc})")
+        return {"config": config, "not_measured": str(exc)}
     return {"config": config, "peers_skipped": why, **whole}
 
 
