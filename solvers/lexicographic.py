@@ -147,8 +147,9 @@ def _met(step: _Step, x: np.ndarray) -> bool:
     return residual <= SIGN_TOL * (scale + float(np.linalg.norm(step.d)))
 
 
-def to_drop(levels, working, steps, x) -> tuple[int, int] | None:
-    """The working row whose multiplier is the most negative (relative to its scale), or None."""
+def to_drop(levels, working, steps, x, keep=frozenset()) -> tuple[int, int] | None:
+    """The working row whose multiplier is the most negative (relative to its scale), or None;
+    the rows ``(level, row)`` in ``keep`` are not candidates."""
     worst, pick = -SIGN_TOL, None
     p = len(levels)
     lams = None  # every lower level's multipliers, computed when a row is met exactly
@@ -159,6 +160,8 @@ def to_drop(levels, working, steps, x) -> tuple[int, int] | None:
         scale = row_scale(G, g, x)
         w = (G @ x - g) / scale
         for t in range(len(W)):
+            if (j, W[t]) in keep:
+                continue
             if w[t] < worst:  # pushed inside its bound: not violated after all
                 worst, pick = w[t], (j, W[t])
             elif abs(w[t]) <= SIGN_TOL:  # met exactly: its multipliers below must be >= 0

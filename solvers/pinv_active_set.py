@@ -27,7 +27,11 @@ lexicographically); a working set whose answer is reached a second time means th
 decided a row's sign (a working row nearly dependent on its level's other rows, below the noise
 floor, on inequality draw 489 of ``deficient_linked``: dropped, then blocking, then dropped
 again). The loop then stops at once as :attr:`Status.FAILED`, naming the row, rather than
-circling until ``max_iter`` (docs/formulations.md, "Inequality rows").
+circling until ``max_iter`` (docs/formulations.md, "Inequality rows"). One degenerate case is
+resolved instead: a row dropped that blocks the very next step at once (a step of rounding's
+size) moved nothing, so it is kept and is no candidate for dropping until ``x`` moves; if no
+other row is to be dropped, the conditions hold with it (003's discrete rows: a speed bound
+and a plane met together, the sign decided by a level 1.7e-6 from met).
 """
 
 from __future__ import annotations
@@ -106,6 +110,7 @@ def active_set_loop(levels, working, x, target, max_iter: int, who: str) -> Loop
     extras: dict = {}
     reached: dict[tuple, int] = {}  # the working sets whose answer x has stood at, and when
     dropped: tuple[int, int] | None = None  # the last row dropped
+    keep: set[tuple[int, int]] = set()  # rows whose drop was refused by a zero step, at this x
     for iterations in range(1, max_iter + 1):
         goal, steps, extras = target(working)
         if goal is None or not np.all(np.isfinite(goal)):
@@ -114,9 +119,23 @@ def active_set_loop(levels, working, x, target, max_iter: int, who: str) -> Loop
             return LoopResult(status, x, working, [], iterations, message, extras)
         alpha, block = _blocking(levels, working, x, goal - x)
         if block is not None:  # a row outside would be violated: it joins its level
+            step = alpha * float(np.linalg.norm(goal - x))
+            if block == dropped and step <= SIGN_TOL * max(1.0, float(np.linalg.norm(x))):
+                # the row just dropped blocks at once (a step of rounding's size): releasing it
+                # moves nowhere, a degenerate vertex whose multiplier sign a level near met
+                # decided (003's discrete speed rows under an RR level 1.7e-6 from met). It
+                # stays, and the other rows are tried at this x (module docstring)
+                keep.add(block)
+                working[block[0]] = sorted([*working[block[0]], block[1]])
+                reached.pop(tuple(tuple(W) for W in working), None)  # this x again: no cycle
+                continue
             x = x + alpha * (goal - x)
+            if alpha > 0.0:
+                keep.clear()
             working[block[0]] = sorted([*working[block[0]], block[1]])
             continue
+        if np.any(goal != x):
+            keep.clear()
         x = goal
         add = _most_violated(levels, working, x)
         if add is not None:
@@ -134,7 +153,7 @@ def active_set_loop(levels, working, x, target, max_iter: int, who: str) -> Loop
         reached[key] = iterations
         if callable(steps):
             steps = steps()
-        drop = to_drop(levels, working, steps, x)
+        drop = to_drop(levels, working, steps, x, frozenset(keep))
         if drop is None:
             return LoopResult(Status.SOLVED, x, working, steps, iterations, "", extras)
         working[drop[0]].remove(drop[1])

@@ -258,3 +258,25 @@ def test_the_qpbench_recording_keeps_inequality_rows(tmp_path):
     ]
     np.testing.assert_array_equal(back.levels[0].tasks[0].A, h.levels[0].tasks[0].A)
     np.testing.assert_allclose(PinvResolver().solve(back).x, x[0], atol=1e-12)
+
+
+def test_a_row_dropped_that_blocks_at_once_is_kept():
+    # 003's discrete rows (spray run with the joint speed rows, solves 3278, 3283, 7784 and 7803
+    # of 24000): a joint speed bound and a canvas plane met together at level 1, under a
+    # tracking level met exactly and an RR level 1.7e-6 from met; the loop dropped the speed
+    # row, which blocked the next step at a step of 7e-17, and circled. Kept, the loop ends
+    # where the cascades end.
+    from pathlib import Path
+
+    from solvers.draws import relative_disagreement
+    from solvers.registry import cascade_resolver
+    from stc.app.qpbench.record import load
+
+    hs, _, _, _ = load(Path(__file__).parent / "data" / "spray_discrete_degenerate.hierarchies.npz")
+    for h in hs:
+        sol = PinvResolver().solve(h)
+        assert sol.found, sol.message
+        for backend in ("daqp", "quadprog"):
+            ref = cascade_resolver(backend).solve(h)
+            assert ref.found, ref.message
+            assert relative_disagreement(sol.x, ref.x) <= 1e-12
