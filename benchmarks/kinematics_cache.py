@@ -71,9 +71,9 @@ def _passes_per_tick(loop: Loop, ticks: int) -> float:
     robot, run = loop.robot, loop.robot._run
     count = [0]
 
-    def counting(q):
+    def counting(*args):  # Robot._run(q, data): the pass and the Data it writes
         count[0] += 1
-        run(q)
+        run(*args)
 
     robot._run = counting  # type: ignore[method-assign]
     try:
@@ -101,7 +101,9 @@ def bench_case(name: str, ticks: int, warmup: int) -> dict:
 
 def main(argv=None) -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("cases", nargs="*", default=list(CASES), choices=list(CASES))
+    # checked below, not by choices: argparse checks a nargs="*" default list against the
+    # choices as one value and refused the default (no case given: every case)
+    ap.add_argument("cases", nargs="*", metavar="CASE", help=f"any of {list(CASES)}")
     ap.add_argument("--ticks", type=int, default=400)
     ap.add_argument("--warmup", type=int, default=20)
     args = ap.parse_args(argv)
@@ -109,7 +111,10 @@ def main(argv=None) -> None:
         f"{'case':12s} {'on median':>10s} {'on p99':>8s} {'off median':>11s} {'off p99':>8s} "
         f"{'saved':>6s} {'passes on/off':>14s}  (us per controller step, {args.ticks} ticks)"
     )
-    for name in args.cases:
+    unknown = [c for c in args.cases if c not in CASES]
+    if unknown:
+        ap.error(f"unknown case {unknown[0]!r}; choose from {list(CASES)}")
+    for name in args.cases or list(CASES):
         r = bench_case(name, args.ticks, args.warmup)
         on, off = r["on"], r["off"]
         saved = 1.0 - on["median_us"] / off["median_us"]
