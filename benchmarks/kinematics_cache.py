@@ -2,7 +2,7 @@
 
 For each case (the four papers' example configs and the Panda stack), two closed loops are built
 as ``stc run`` builds them (:func:`stc.app.build.build_closed_loop`, the config's own resolver):
-one with ``Robot.kinematics_cache`` on (the default), one with it off. They are stepped tick by
+one with ``Robot.kinematics_cache`` on, one with it off (the default). They are stepped tick by
 tick in turn (which of the two goes first alternates), so both see the same machine load; every
 ``controller.step`` is timed with ``perf_counter_ns``. The two loops must command the same bits
 at every tick (the cache is bitwise-preserving); the script stops if they do not. After the

@@ -133,11 +133,14 @@ class Robot:
     have rows ``[linear; angular]``. One Pinocchio ``Data`` is reused (``model`` and ``data``
     are public, for dynamics).
 
-    Kinematics cache (``kinematics_cache``, on by default; :mod:`stc.robot_cache`): the
+    Kinematics cache (``kinematics_cache``, off by default; :mod:`stc.robot_cache`): the
     answers of the kinematics calls at the last configuration are kept, so that the tasks of
     a tick, each asking for its frame's pose, Jacobians and drift, share one Pinocchio pass per
     answer. A cached answer is the very array the call computed (bitwise what it computes
-    again), read-only; with the cache off every call computes and returns a fresh array.
+    again), read-only; with the cache off every call computes and returns a fresh array. Off
+    by default because it did not pay here: it saves 1-22 passes a tick, but keying and
+    keeping the answers cost as much (controller step 1-6 % slower on 000, 001, 002 and the
+    Panda stack, 4 % faster on 003; benchmarks/kinematics_cache.py, docs/performance.md).
 
     Args:
         name: robot name used in messages.
@@ -345,13 +348,13 @@ class Robot:
         self.frames = tuple(self._fid)
         self._tool_id = self._fid["tool"]
         self._symbolic: dict[str, SymbolicKinematics] = {}
-        self._cache = KinematicsCache()
+        self._cache = KinematicsCache(enabled=False)  # off: see the class docstring
         self._kin_data, self._drift_data = model.createData(), model.createData()  # the cache's
 
     @property
     def kinematics_cache(self) -> bool:
-        """Whether the kinematics answers at the last configuration are kept (default True;
-        ``False`` computes every call, as for a benchmark of the cache's effect)."""
+        """Whether the kinematics answers at the last configuration are kept (default False:
+        every call computes; True shares one Pinocchio pass per answer among a tick's tasks)."""
         return self._cache.enabled
 
     @kinematics_cache.setter

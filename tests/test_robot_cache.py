@@ -1,5 +1,6 @@
 """The robot's kinematics cache (stc.robot_cache): answers equal to those computed afresh, bit for
-bit; emptied at a new configuration; read-only; switched off by ``kinematics_cache = False``."""
+bit; emptied at a new configuration; read-only; off by default, on with
+``kinematics_cache = True``."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ from stc.robots import get_robot
 def pair(request):
     """The same robot twice: the cache on (the default) and off."""
     on, off = get_robot(request.param), get_robot(request.param)
-    off.kinematics_cache = False
+    assert not off.kinematics_cache  # the default (docs/performance.md: it did not pay)
+    on.kinematics_cache = True
     return on, off
 
 
