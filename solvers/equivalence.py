@@ -15,13 +15,33 @@ import numpy as np
 from solvers.draws import PROFILE_SETS, draw_hierarchy, relative_disagreement
 from solvers.pinv import PinvResolver
 from solvers.qp import available
-from solvers.registry import capabilities, cascade_resolver, compiled_cascades
+from solvers.registry import CascadeLike, capabilities, cascade_resolver, compiled_cascades
 from stc.errors import ConfigError
 from stc.validate import int_option
 
 
 def resolver_key(backend: str, form: str) -> str:
     return f"cascade:{backend}" + ("" if form == "reduced" else f":{form}")
+
+
+def cascades_to_check(
+    backends: Iterable[str], forms: Iterable[str], rtol: float, inequality_rows: bool
+) -> tuple[dict[str, CascadeLike], dict[str, dict]]:
+    """``(resolvers, skipped)``: each backend's cascade in the forms it declares (daqp-c: the
+    reduced form only), keyed by :func:`resolver_key`; with ``inequality_rows``, a backend
+    whose capabilities do not declare them is ``{"skipped": reason}`` instead."""
+    resolvers: dict[str, CascadeLike] = {}
+    skipped: dict[str, dict] = {}
+    for b in backends:
+        caps = capabilities(b)
+        for f in forms:
+            if f not in caps.forms:
+                continue
+            if inequality_rows and not caps.inequality_rows:
+                skipped[resolver_key(b, f)] = {"skipped": "capabilities: no inequality_rows"}
+            else:
+                resolvers[resolver_key(b, f)] = cascade_resolver(b, rtol=rtol, form=f)
+    return resolvers, skipped
 
 
 def run_equivalence(
@@ -59,18 +79,7 @@ def run_equivalence(
     pinv = PinvResolver(rtol=rtol)
     exact = PinvResolver(rtol=0.0)
     rows = profile == "inequality"  # draws with inequality rows
-    resolvers = {  # each backend in the forms it declares (daqp-c: the reduced form only)
-        resolver_key(b, f): cascade_resolver(b, rtol=rtol, form=f)
-        for b in backends
-        for f in forms
-        if f in capabilities(b).forms and (capabilities(b).inequality_rows or not rows)
-    }
-    skipped = {
-        resolver_key(b, f): {"skipped": "capabilities: no inequality_rows"}
-        for b in backends
-        for f in forms
-        if f in capabilities(b).forms and rows and not capabilities(b).inequality_rows
-    }
+    resolvers, skipped = cascades_to_check(backends, forms, rtol, rows)
     if not resolvers:
         raise ConfigError(
             "equiv.backend",

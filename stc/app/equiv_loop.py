@@ -15,10 +15,10 @@ from collections.abc import Callable, Iterable
 
 from sim.loop import run_loop
 from solvers.draws import relative_disagreement
-from solvers.equivalence import resolver_key
+from solvers.equivalence import cascades_to_check
 from solvers.pinv import PinvResolver
 from solvers.qp import available
-from solvers.registry import capabilities, cascade_resolver, compiled_cascades
+from solvers.registry import compiled_cascades
 from solvers.replay import replay
 from stc.app.build import build_closed_loop, preflight, run_ticks
 from stc.config import Config
@@ -54,19 +54,8 @@ def closed_loop_equivalence(
     # a run with inequality rows (switching = "discrete") is replayed by the backends that
     # take them; the others are reported skipped, as in the random draws' profile
     rows = any(h.has_inequalities for h, _ in ticks)
-    takes = [b for b in names if capabilities(b).inequality_rows or not rows]
-    skipped = {
-        resolver_key(b, f): {"skipped": "capabilities: no inequality_rows"}
-        for b in names
-        for f in forms
-        if b not in takes and f in capabilities(b).forms
-    }
-    resolvers: dict[str, Resolver] = {
-        resolver_key(b, f): cascade_resolver(b, rtol=main.rtol, form=f)
-        for b in takes
-        for f in forms
-        if f in capabilities(b).forms
-    }
+    cascades, skipped = cascades_to_check(names, forms, main.rtol, rows)
+    resolvers: dict[str, Resolver] = dict(cascades)
     if main.method == "cascade":  # the reference is a cascade: check the pinv against it too
         resolvers = {"pinv": PinvResolver(rtol=main.rtol), **resolvers}
     if not resolvers:
