@@ -82,6 +82,11 @@ def _most_violated(levels, working, x) -> tuple[int, int] | None:
     return pick
 
 
+def _key(working) -> tuple:
+    """The working sets as a dictionary key."""
+    return tuple(tuple(W) for W in working)
+
+
 @dataclass
 class LoopResult:
     """Where :func:`active_set_loop` stopped."""
@@ -127,7 +132,7 @@ def active_set_loop(levels, working, x, target, max_iter: int, who: str) -> Loop
                 # stays, and the other rows are tried at this x (module docstring)
                 keep.add(block)
                 working[block[0]] = sorted([*working[block[0]], block[1]])
-                reached.pop(tuple(tuple(W) for W in working), None)  # this x again: no cycle
+                reached.pop(_key(working), None)  # this x again: no cycle
                 continue
             x = x + alpha * (goal - x)
             if alpha > 0.0:
@@ -141,7 +146,7 @@ def active_set_loop(levels, working, x, target, max_iter: int, who: str) -> Loop
         if add is not None:
             working[add[0]] = sorted([*working[add[0]], add[1]])
             continue
-        key = tuple(tuple(W) for W in working)
+        key = _key(working)
         if key in reached:  # the answer of this working set again: cycling (module docstring)
             row = "" if dropped is None else f"row {dropped[1]} of level {dropped[0]} "
             message = (

@@ -128,6 +128,10 @@ class JointLimitTask(TaskBase):
         """``L_f phi = [qd; -qd]`` of the acceleration form's discrete rows, else ``None``."""
         if self.switching != "discrete" or self.form != "acceleration":
             return None
+        return self._Lf_phi(m)
+
+    @staticmethod
+    def _Lf_phi(m: Measurement) -> np.ndarray:
         return np.concatenate([m.qd, -m.qd])  # 003 eq. (25) differentiated
 
     def compute(self, robot: Robot, m: Measurement) -> Task:
@@ -141,9 +145,8 @@ class JointLimitTask(TaskBase):
                 return next_sample_velocity_task(
                     A, grad_q, self.sigma(robot, m), self.Ts, self.switching_margin, self.name
                 )
-            Lf = np.concatenate([m.qd, -m.qd])  # drift()
             return next_sample_task(
-                A, self.phi, Lf, self.Ts, self.switching_margin, self.name
+                A, self.phi, self._Lf_phi(m), self.Ts, self.switching_margin, self.name
             )  # phi one tick ahead (module docstring)
         if self.form == "velocity":  # phi <= 0 on the commanded qd (003 eq. (25))
             return velocity_constraint_task(
@@ -218,7 +221,11 @@ class JointSpeedLimitTask(TaskBase):
         """``L_f phi = 0`` of the acceleration form's discrete rows, else ``None``."""
         if self.switching != "discrete" or self.form != "acceleration":
             return None
-        return np.zeros(2 * robot.n)
+        return self._Lf_phi(robot)
+
+    @staticmethod
+    def _Lf_phi(robot: Robot) -> np.ndarray:
+        return np.zeros(2 * robot.n)  # phi = [qd - lim; -qd - lim]: no drift
 
     def compute(self, robot: Robot, m: Measurement) -> Task:
         self.phi = self.output(robot, m)
@@ -232,9 +239,8 @@ class JointSpeedLimitTask(TaskBase):
                 return next_sample_velocity_task(
                     sides, np.zeros_like(sides), sigma, self.Ts, self.switching_margin, self.name
                 )
-            Lf = np.zeros(2 * robot.n)  # drift()
             return next_sample_task(
-                sides, self.phi, Lf, self.Ts, self.switching_margin, self.name
+                sides, self.phi, self._Lf_phi(robot), self.Ts, self.switching_margin, self.name
             )  # |qd_i + Ts qdd_i| <= lim_i - margin (module docstring)
         if self.form == "velocity":  # +-qd_i <= qd_max,i on the command (003 eq. (12))
             eye = np.eye(robot.n)
