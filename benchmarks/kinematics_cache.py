@@ -18,21 +18,14 @@ from __future__ import annotations
 
 import argparse
 import time
-from pathlib import Path
 
 import numpy as np
 
+from stc.app.bench.ticks import CONFIGS, PAPER_CONFIGS
 from stc.app.build import build_closed_loop
 from stc.config import load_config
 
-CONFIGS = Path(__file__).parents[1] / "examples" / "configs"
-CASES = {
-    "000": "polishing_sawyer.toml",
-    "001": "grinding_belt.toml",
-    "002": "sanding_kr6.toml",
-    "003": "spray_puma560.toml",
-    "stack_panda": "stack_panda.toml",
-}
+CASES = {**PAPER_CONFIGS, "stack_panda": "stack_panda.toml"}
 COUNT_TICKS = 10
 
 
