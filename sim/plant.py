@@ -232,9 +232,10 @@ class Plant:
         self._guard()
         if self._mode == "position":  # where the actuators' ramp (act) has run to
             self._q_ref = d.act[self._servo_c.actadr].copy()
-        raw = self._runner.raw_wrenches(m.body_subtreemass[self._tool_body], m.opt.gravity)
         keep, weights = plant_engine.filter_weights(self.substeps, alpha)
-        self._wrench = keep * self._wrench + weights @ raw
+        self._wrench = self._runner.filtered_wrench(
+            self._wrench, m.body_subtreemass[self._tool_body], m.opt.gravity, keep, weights
+        )
         self.t = round(self.t + cfg.Ts, 12)
 
     def _servo(self, kp: float, kv: float) -> None:

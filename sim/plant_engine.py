@@ -42,6 +42,7 @@ import mujoco
 import numpy as np
 import scipy.linalg
 
+from sim.ft_kernel import filtered_wrench
 from sim.model import ArmSpec
 
 
@@ -75,14 +76,20 @@ def prepare_spec(arm: ArmSpec) -> None:
             b = b.parent
 
 
+@functools.lru_cache(maxsize=8)
 def filter_weights(n: int, alpha: float) -> tuple[float, np.ndarray]:
-    """``w_n = a0 w_0 + weights @ raw`` for ``w_{k+1} = w_k + alpha (raw_k - w_k)``, k < n."""
+    """``w_n = a0 w_0 + weights @ raw`` for ``w_{k+1} = w_k + alpha (raw_k - w_k)``, k < n.
+
+    Cached (the same ``n`` and ``alpha`` every tick of a run), so the weights are read-only."""
     if alpha == 1.0:  # filter off: the last raw value
         weights = np.zeros(n)
         weights[-1] = 1.0
-        return 0.0, weights
-    keep = 1.0 - alpha
-    return keep**n, alpha * keep ** np.arange(n - 1, -1, -1)
+        keep = 0.0
+    else:
+        keep = 1.0 - alpha
+        weights, keep = alpha * keep ** np.arange(n - 1, -1, -1), keep**n
+    weights.setflags(write=False)
+    return keep, weights
 
 
 @functools.lru_cache(maxsize=8)
@@ -191,41 +198,38 @@ class SubstepRunner:
             name: int(model.sensor_adr[mujoco.mj_name2id(model, mujoco.mjtObj.mjOBJ_SENSOR, name)])
             for name in ("ft_force", "ft_torque", *_FRAME_SENSORS)
         }
-        self._f, self._t, self._com = adr["ft_force"], adr["ft_torque"], adr["tool_com"]
-        self._axes = adr["ft_xaxis"]  # x, y, z axes follow each other: R's columns, 9 values
-        if [adr[a] - self._axes for a in _FRAME_SENSORS[:3]] != [0, 3, 6]:
+        axes = adr["ft_xaxis"]  # x, y, z axes follow each other: R's columns, 9 values
+        if [adr[a] - axes for a in _FRAME_SENSORS[:3]] != [0, 3, 6]:
             raise RuntimeError("the F/T site's axis sensors must be consecutive")
+        self._adr = np.array([adr["ft_force"], adr["ft_torque"], axes, adr["tool_com"]], np.int64)
+        self._sd = data.sensordata  # a view: MjData never reallocates its buffer
 
     def run(self, writes: list | None) -> None:
         """The steps; ``writes`` ``[(array, index, values), ...]`` put ``values[k]`` into
         ``array[index]`` before step ``k`` (a scene's scripted motion)."""
-        m, d, buf = self.model, self.data, self.sensordata
+        m, d, buf, sd, step = self.model, self.data, self.sensordata, self._sd, mujoco.mj_step
         if writes is None and self.last_only:
-            mujoco.mj_step(m, d, nstep=self.nstep)  # one C call
-            buf[-1] = d.sensordata
+            step(m, d, nstep=self.nstep)  # one C call
+            buf[-1] = sd
             return
         if writes is None:
             for k in range(self.nstep):
-                mujoco.mj_step(m, d)
-                buf[k] = d.sensordata
+                step(m, d)
+                buf[k] = sd  # a view of MjData's own buffer, fetched once (0.25 us a step)
             return
         for k in range(self.nstep):
             for array, index, values in writes:
                 array[index] = values[k]
-            mujoco.mj_step(m, d)
-            buf[k] = d.sensordata
+            step(m, d)
+            buf[k] = sd
 
-    def raw_wrenches(self, mass: float, gravity: np.ndarray) -> np.ndarray:
-        """``Plant._raw_wrench`` of every step at once, ``(nstep, 6)``."""
-        s = self.sensordata
-        g_site = s[:, self._axes : self._axes + 9].reshape(-1, 3, 3) @ gravity  # R^T g
-        f_weight = -mass * g_site
-        c = s[:, self._com : self._com + 3]
-        tau_weight = (
-            c[:, [1, 2, 0]] * f_weight[:, [2, 0, 1]] - c[:, [2, 0, 1]] * f_weight[:, [1, 2, 0]]
-        )
-        f, tau = s[:, self._f : self._f + 3], s[:, self._t : self._t + 3]
-        return -np.concatenate([f - f_weight, tau - tau_weight], axis=1)
+    def filtered_wrench(
+        self, w0: np.ndarray, mass: float, gravity: np.ndarray, keep: float, weights: np.ndarray
+    ) -> np.ndarray:
+        """``Plant._raw_wrench`` of every step, filtered from ``w0`` (sim.ft_kernel)."""
+        out = np.empty(6)
+        filtered_wrench(self.sensordata, self._adr, mass, gravity, w0, keep, weights, out)
+        return out
 
 
 def scene_tick(scene, model, data, nstep: int):

@@ -142,6 +142,9 @@ class PolishingScene:
         c = self.config
         self._moving = c.tilt_amplitude != 0 or any(a != 0 for a in c.motion_amplitude)
         self._jointed = JointedBase(c) if self._moving and c.base == "joints" else None
+        # once, not per substep: the field's lift direction and its norm (the same arithmetic)
+        self._corner = np.asarray(c.lift_corner, float)
+        self._corner_norm = float(np.linalg.norm(self._corner))
 
     # -- the field and the trajectory (pure functions of time and plate coordinates) ----------
     def base_stiffness(self, t: float) -> float:
@@ -172,8 +175,8 @@ class PolishingScene:
         k0 = self.base_stiffness(t)
         if not c.corner_lift:
             return k0, 0.0, 0.0
-        d = np.asarray(c.lift_corner, float)
-        s = (d[0] * u + d[1] * v) / np.linalg.norm(d)
+        d = self._corner
+        s = (d[0] * u + d[1] * v) / self._corner_norm
         envelope = smoothstep((t - c.lift_start_s) / c.lift_ramp_s) * (
             1.0 - smoothstep((t - c.lift_end_s) / c.lift_ramp_s)
         )
@@ -221,11 +224,15 @@ class PolishingScene:
             return data.xpos[self._base], data.xquat[self._base]
         return data.mocap_pos[self._mocap], data.mocap_quat[self._mocap]
 
-    def tip_on_plate(self, data: mujoco.MjData, pos, quat) -> np.ndarray:
-        """The tool tip in the base frame (u, v along the plate, w along its normal), m."""
-        R = np.empty(9)
-        mujoco.mju_quat2Mat(R, quat)
-        return R.reshape(3, 3).T @ (data.site_xpos[self._tip_site] - pos)
+    def tip_on_plate(self, data: mujoco.MjData, pos, quat, R=None) -> np.ndarray:
+        """The tool tip in the base frame (u, v along the plate, w along its normal), m.
+
+        ``R``: the base's rotation matrix (3, 3) from ``quat``, when the caller has it."""
+        if R is None:
+            R = np.empty(9)
+            mujoco.mju_quat2Mat(R, quat)
+            R = R.reshape(3, 3)
+        return R.T @ (data.site_xpos[self._tip_site] - pos)
 
     def before_substep(self, model: mujoco.MjModel, data: mujoco.MjData) -> None:
         # a Python step costs ~4 physics steps: skip what a static, unlifted sheet never needs
@@ -254,21 +261,25 @@ class PolishingScene:
 
     def extras(self, model: mujoco.MjModel, data: mujoco.MjData) -> dict[str, np.ndarray]:
         # the base pose MuJoCo used in the step just taken (set one substep before data.time)
-        pos, quat = (p.copy() for p in self._base_pose_now(data))
-        uvw = self.tip_on_plate(data, pos, quat)
-        _, _, lift = self.field(data.time, uvw[0], uvw[1])
+        pos, quat = self._base_pose_now(data)
+        pos, quat = pos.copy(), quat.copy()
         R = np.empty(9)
         mujoco.mju_quat2Mat(R, quat)
-        normal = R.reshape(3, 3)[:, 2]
+        R = R.reshape(3, 3)
+        uvw = self.tip_on_plate(data, pos, quat, R)
+        _, _, lift = self.field(data.time, uvw[0], uvw[1])
+        normal = R[:, 2]
         q = data.qpos[self._qadr]
         top = pos + q * normal  # loaded top surface centre
         tip = data.site_xpos[self._tip_site]
         # height of the loaded top plane on the vertical through the tip
         z = top[2] - (normal[0] * (tip[0] - top[0]) + normal[1] * (tip[1] - top[1])) / normal[2]
         fn, ft, touching, buf = 0.0, 0.0, 0.0, np.zeros(6)
+        tip, plate = self._tip_geom, self._geom
         for i in range(data.ncon):
             con = data.contact[i]
-            if {con.geom1, con.geom2} == {self._tip_geom, self._geom}:
+            g1, g2 = con.geom1, con.geom2
+            if (g1 == tip and g2 == plate) or (g1 == plate and g2 == tip):
                 mujoco.mj_contactForce(model, data, i, buf)
                 touching, fn, ft = 1.0, fn + buf[0], ft + math.hypot(buf[1], buf[2])
         return {
