@@ -45,8 +45,23 @@ class Measurement:
             object.__setattr__(
                 self, "wrench", as_finite("measurement.wrench", self.wrench, shape=(6,))
             )
-        for k, v in self.extras.items():
-            self.extras[k] = as_finite(f"measurement.extras[{k!r}]", v)
+        if not _finite_float_arrays(self.extras):  # the slow path names the field
+            for k, v in self.extras.items():
+                self.extras[k] = as_finite(f"measurement.extras[{k!r}]", v)
+
+
+def _finite_float_arrays(extras: dict) -> bool:
+    """True when every extra is a float64 ndarray and all of their entries are finite: one
+    concatenation and one sum for a scene's dozen small arrays (~3 us against ~25 us for a check
+    per field; NaN and Inf propagate through the sum, see stc.validate.is_finite_float_array)."""
+    if not extras:
+        return True
+    values = list(extras.values())
+    for v in values:
+        if type(v) is not np.ndarray or v.dtype != np.float64:
+            return False
+    total = np.concatenate([v.ravel() for v in values]).sum()
+    return bool(total - total == 0.0)
 
 
 MODES = ("velocity", "position")
