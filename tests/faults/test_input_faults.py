@@ -97,3 +97,12 @@ def test_07_start_outside_joint_limits_names_joint_value_and_bounds():
     q[4] = 3.0
     with pytest.raises(ConfigError, match=r"plant\.q0.*joint5 = 3\.0 is outside \[-1\.745"):
         plant.reset(q)
+
+
+@pytest.mark.parametrize("bad", [np.nan, np.inf, -np.inf])
+def test_non_finite_extra_is_named_though_extras_are_checked_at_once(bad):
+    extras = {"a": np.zeros(3), "b": np.zeros((2, 2)), "c": np.array([1.0, bad, 0.0])}
+    with pytest.raises(NonFiniteError, match=r"measurement\.extras\['c'\].*index \(1,\)"):
+        Measurement(t=0.0, q=np.zeros(2), qd=np.zeros(2), extras=extras)
+    ok = Measurement(t=0.0, q=np.zeros(2), qd=np.zeros(2), extras={"a": [1, 2], "b": np.ones(2)})
+    assert ok.extras["a"].dtype == np.float64  # the slow path still converts a list
