@@ -141,7 +141,7 @@ class PinvResolver:
 
     def _solve_compiled(self, hierarchy: Hierarchy) -> Solution:
         t0 = time.perf_counter()
-        As, bs, m = _level_arrays(hierarchy)
+        As, bs, m = (None, None, 0) if hierarchy.prestacked else _level_arrays(hierarchy)
         if As is not None:  # the levels' own arrays: no stacking
             n = As[0].shape[1]
             work = self._buffers(n, len(As), m)

@@ -258,6 +258,9 @@ class Hierarchy:
     """Levels in strict priority order, index 0 the highest."""
 
     __slots__ = ("levels", "_no_switching", "has_inequalities")
+    #: True where :meth:`stacked` costs nothing (the rows already are one matrix, e.g. the
+    #: compiled stack's, stc.codegen.stacked_hierarchy): a resolver may then skip the levels
+    prestacked = False
 
     def __init__(self, levels: Sequence[Level]):
         try:

@@ -33,8 +33,9 @@ import numpy as np
 
 from stc.codegen.compile import CompiledFunction, compile_library, generate_source
 from stc.codegen.stack_rows import Kinematics, TaskRows, task_rows
+from stc.codegen.stacked_hierarchy import StackedHierarchy, unchecked_level, unchecked_task
 from stc.errors import InputValueError, ShapeError
-from stc.hierarchy import _NO_ROWS, Hierarchy, Level, Task
+from stc.hierarchy import _NO_ROWS, Hierarchy, Level
 from stc.measurement import Measurement
 from stc.robot import Robot
 from stc.tasks import ForceTask, Stack
@@ -72,22 +73,9 @@ def build_stack_function(stack: Stack, robot: Robot) -> tuple[ca.Function, list[
     return fn, parts, A.size2()
 
 
-# The compiled rows' Task, Level and Hierarchy are built without their constructors' checks:
-# the shapes are fixed by the graph (checked when it is built, and by every certificate), the
-# rows' finiteness is checked at every call, and the activations are the graph's 0.0 or 1.0.
-# The compiled rows have no inequality rows (switching='paper' rows are equalities).
-def _task(A: np.ndarray, b: np.ndarray, name: str, switching) -> Task:
-    t = Task.__new__(Task)
-    t.A, t.b, t.name, t.switching, t.inequality = A, b, name, switching, False
-    return t
-
-
-def _level(tasks: list[Task], name: str) -> Level:
-    lv = Level.__new__(Level)
-    lv.tasks, lv.name, lv.has_inequalities = tasks, name, False
-    return lv
-
-
+# The compiled rows' Hierarchy is built without its constructor's checks, as its Task and Level
+# objects are (stc.codegen.stacked_hierarchy). The compiled rows have no inequality rows
+# (switching='paper' rows are equalities).
 def _hierarchy(levels: list[Level], no_switching) -> Hierarchy:
     h = Hierarchy.__new__(Hierarchy)
     h.levels, h._no_switching, h.has_inequalities = levels, no_switching, False
@@ -172,6 +160,14 @@ class CompiledStack:
         switching = any(part.act is not None for part in self.parts)
         self._no_switching = None if switching else (_NO_ROWS,) * len(self.stack.levels)
         self._names = ["+".join(t.name for t in lv) for lv in self.stack.levels]
+        # per level, its tasks' (name, rows); the levels' row offsets (StackedHierarchy)
+        self._level_rows, i, offsets = [], 0, [0]
+        for lv in self.stack.levels:
+            spans = [(t.name, rs.start, rs.stop) for t, _, _, rs, _ in self._tasks[i : i + len(lv)]]
+            self._level_rows.append(spans)
+            offsets.append(spans[-1][2])
+            i += len(lv)
+        self._offsets = np.array(offsets, np.int64)
 
     def reset(self) -> None:
         """Certify the next tick (call after the stack's own reset)."""
@@ -195,15 +191,22 @@ class CompiledStack:
         na, nb, nc, nd = self._cuts
         A = out[:na].reshape(self.rows, self.columns)
         b, act, phi = out[na:nb], out[nb:nc], out[nc:nd]
+        if self._no_switching is not None:  # no switching rows: the buffer is the stacked rows
+            for t, part, _, _, fs in self._tasks:
+                if fs is not None and part.unpack is not None:
+                    part.unpack(t, phi[fs])
+            return StackedHierarchy(
+                A, b, self._offsets, self._level_rows, self._names, self._no_switching
+            )
         tasks = []
         for t, part, _, rs, fs in self._tasks:
             sw = act[rs] if part.act is not None else None
-            tasks.append(_task(A[rs], b[rs], t.name, sw))
+            tasks.append(unchecked_task(A[rs], b[rs], t.name, sw))
             if fs is not None and part.unpack is not None:
                 part.unpack(t, phi[fs])
         levels, i = [], 0
         for lv, name in zip(self.stack.levels, self._names, strict=True):
-            levels.append(_level(tasks[i : i + len(lv)], name))
+            levels.append(unchecked_level(tasks[i : i + len(lv)], name))
             i += len(lv)
         return _hierarchy(levels, self._no_switching)
 
