@@ -44,6 +44,7 @@ import scipy.linalg
 
 from sim.ft_kernel import filtered_wrench
 from sim.model import ArmSpec
+from sim.servo_kernel import POSITION, VELOCITY, set_gains_into
 
 
 def prepare_spec(arm: ArmSpec) -> None:
@@ -119,6 +120,13 @@ class ActuatorServo:
         self._cpl_adr = model.actuator_actadr[self._cpl].copy()
         self._M = np.zeros((model.nv, model.nv))
         self.coupling = True  # off only to measure what it buys (docs/performance.md)
+        # views of MuJoCo's arrays for the gains kernel, fetched once (the buffers never move)
+        self._views = (
+            data.qpos[:n], data.qvel[:n], data.qfrc_bias[:n], data.qfrc_gravcomp[:n],
+            model.dof_damping[:n], data.act, data.ctrl, self._cpl.astype(np.int64),
+            self._cpl_adr.astype(np.int64), model.actuator_dynprm, model.actuator_gainprm,
+            model.actuator_biasprm,
+        )  # fmt: skip
 
     def set_reference(self, q_ref: np.ndarray, qd_ref: np.ndarray, mode: str) -> None:
         """A new command: the ramp restarts at ``q_ref`` (position) and runs along ``qd_ref``."""
@@ -131,33 +139,23 @@ class ActuatorServo:
         m, d, n = self.model, self.data, self.n
         mujoco.mj_fullM(m, d, self._M)
         M = self._M[:n, :n]
-        mii = np.diag(M).copy()
-        coriolis = d.qfrc_bias[:n] - d.qfrc_gravcomp[:n]  # gravity is MuJoCo's, live
         # the joints' coupling through M (the off-diagonal part of M acc): the acceleration the
         # servo's own linear error model (e'' = -kv e' - kp e) predicts from the tick start;
         # velocity mode: acc = kv e'(0) exp(-kv t), exact in the coupling actuators' filter
-        # state; position mode: held at the tick's mean acceleration
-        ed0 = qd_ref - d.qvel[:n]
+        # state; position mode: held at the tick's mean acceleration (sim.servo_kernel); the
+        # gains from the mass matrix diagonal, Coriolis in the bias (gravity is MuJoCo's, live)
         nstep = round(Ts / m.opt.timestep)
         if nstep == 1:  # one step a tick: the python servo's torque itself, held for the step
+            ed0 = qd_ref - d.qvel[:n]
             e0 = q_ref - d.qpos[:n] if mode == "position" else 0.0
-            self._explicit(M, coriolis, kp * e0 + kv * ed0)
+            self._explicit(M, coriolis(d, n), kp * e0 + kv * ed0)
             return
-        if mode == "position":
-            r = _mean_acceleration_map(kp, kv, m.opt.timestep, nstep)
-            acc = r[0] * (q_ref - d.qpos[:n]) + r[1] * ed0
-        else:
-            acc = kv * ed0
-        coupling = M @ acc - mii * acc if self.coupling else np.zeros(n)
-        d.act[self._cpl_adr] = coupling
-        d.ctrl[self._cpl] = coupling if mode == "position" else 0.0
-        if mode == "velocity" and kv > 0:
-            m.actuator_dynprm[self._cpl, 0] = 1.0 / kv
-        kv_m = kv * mii
-        m.actuator_gainprm[:n, 0] = kp * mii if mode == "position" else 0.0
-        m.actuator_biasprm[:n, 0] = kv_m * qd_ref + coriolis
-        m.actuator_biasprm[:n, 1] = -kp * mii if mode == "position" else 0.0
-        m.actuator_biasprm[:n, 2] = -kv_m + m.dof_damping[:n]
+        r = _mean_acceleration_map(kp, kv, m.opt.timestep, nstep) if mode == "position" else (0, 0)
+        v = self._views
+        set_gains_into(
+            POSITION if mode == "position" else VELOCITY, kp, kv, self._M, *v[:4],
+            q_ref, qd_ref, float(r[0]), float(r[1]), self.coupling, *v[4:],
+        )  # fmt: skip
 
     def _explicit(self, M: np.ndarray, coriolis: np.ndarray, acc: np.ndarray) -> None:
         """A constant torque ``M acc + c + B qd``: with MuJoCo's implicit actuator damping a
@@ -166,6 +164,11 @@ class ActuatorServo:
         d.act[self._cpl_adr] = d.ctrl[self._cpl] = 0.0
         m.actuator_gainprm[:n, 0] = m.actuator_biasprm[:n, 1] = m.actuator_biasprm[:n, 2] = 0.0
         m.actuator_biasprm[:n, 0] = M @ acc + coriolis + m.dof_damping[:n] * d.qvel[:n]
+
+
+def coriolis(d: mujoco.MjData, n: int) -> np.ndarray:
+    """The bias without gravity (MuJoCo compensates gravity itself, at every step)."""
+    return d.qfrc_bias[:n] - d.qfrc_gravcomp[:n]
 
 
 _FRAME_SENSORS = ("ft_xaxis", "ft_yaxis", "ft_zaxis", "tool_com")
