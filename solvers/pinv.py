@@ -16,6 +16,7 @@ import time
 import numpy as np
 
 from solvers.pinv_active_set import solve_active_set
+from solvers.pinv_fused import CALL_FAILED, ROWS_NOT_FINITE, rows_then_pinv
 from solvers.pinv_kernel import (
     NOT_CONVERGED,
     OK,
@@ -171,6 +172,38 @@ class PinvResolver:
             solve_time_s=time.perf_counter() - t0,
             failed_level=None if ok else 0,
             message="" if ok else "pinv: the answer is not finite",
+        )
+
+    def solve_fused(self, rows, out: np.ndarray) -> Solution | None:
+        """Compute a compiled stack's rows into ``out`` and solve them in one numba call
+        (solvers/pinv_fused.py); ``None`` where the rows are not finite or the C call failed
+        (the caller then answers with its Python rows).
+
+        ``rows``: what ``stc.codegen.CompiledStack`` hands over (``call``, ``res_ptrs``,
+        ``rows``, ``columns``, ``offsets``, ``no_switching`` and ``stacked(out)``, the
+        :class:`StackedHierarchy` of a filled buffer). The jacobi kernel only, undamped or not.
+        """
+        if self.kernel != "jacobi":
+            return self.solve(rows.stacked(out)) if rows.fill(out) else None
+        t0 = time.perf_counter()
+        m, n, offsets = rows.rows, rows.columns, rows.offsets
+        work = self._buffers(n, offsets.shape[0] - 1, m)
+        x, ranks, res = self._x, self._ranks, self._res
+        code = rows_then_pinv(
+            rows.call, rows.res_ptrs, out, m, n, offsets, self.rtol, NOISE_FLOOR, self.damping,
+            work, x, ranks, res,
+        )  # fmt: skip
+        if code in (CALL_FAILED, ROWS_NOT_FINITE):
+            return None
+        if code != OK:  # NOT_CONVERGED or a non-finite answer: the hierarchy path says why
+            return self._solve_compiled(rows.stacked(out))
+        return Solution(
+            x=x.copy(),
+            status=Status.SOLVED,
+            level_residuals=res.copy(),
+            level_ranks=tuple(ranks.tolist()),
+            active_rows=rows.no_switching,
+            solve_time_s=time.perf_counter() - t0,
         )
 
     def _buffers(self, n: int, levels: int, m: int) -> np.ndarray:

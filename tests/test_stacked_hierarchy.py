@@ -9,6 +9,7 @@ import pytest
 from solvers import make_resolver
 from stc.codegen.stack_tick import RTOL, CompiledStack, rows_disagreement
 from stc.codegen.stacked_hierarchy import StackedHierarchy
+from stc.errors import NonFiniteError
 from stc.hierarchy import Hierarchy, Level, Task
 from stc.hierarchy_check import verify
 from stc.measurement import Measurement
@@ -76,3 +77,41 @@ def test_stacked_rows_are_the_python_rows_and_answer_bitwise_as_the_levels(sawye
             assert got.level_ranks == ref.level_ranks, name
             if name != "cascade":  # the compiled solvers read the buffer, never the levels
                 assert fresh._levels is None, name
+
+
+def test_fused_rows_and_pinv_answer_as_the_hierarchy_path(sawyer, tmp_path):
+    stack, twin = _stack(sawyer), _stack(sawyer)
+    fused = CompiledStack(stack, sawyer, check_every=5, cache_dir=tmp_path)
+    plain = CompiledStack(twin, sawyer, check_every=5, cache_dir=tmp_path)
+    for damping in (0.0, 0.05):
+        r = make_resolver("pinv", damping=damping)
+        for m, m_twin in zip(_ticks(sawyer, stack), _ticks(sawyer, twin), strict=True):
+            got = fused.solve(r, sawyer, m)
+            ref = r.solve(plain.hierarchy(sawyer, m_twin))
+            assert got.found and ref.found
+            np.testing.assert_array_equal(got.x, ref.x)  # the same recursion, bitwise
+            np.testing.assert_allclose(got.level_residuals, ref.level_residuals, atol=1e-12)
+            assert got.level_ranks == ref.level_ranks
+            assert fused.last_compiled
+    assert fused.checks == plain.checks == 5 and fused.failures == 0  # ticks 0, 5, .., 20
+    # a resolver without solve_fused takes the hierarchy, with the same bookkeeping
+    cascade = make_resolver("cascade", backend="daqp")
+    m, m_twin = next(_ticks(sawyer, stack)), next(_ticks(sawyer, twin))  # the same targets
+    got, ref = fused.solve(cascade, sawyer, m), cascade.solve(plain.hierarchy(sawyer, m_twin))
+    np.testing.assert_array_equal(got.x, ref.x)
+
+
+@pytest.mark.filterwarnings("ignore:invalid value:RuntimeWarning")  # inf - inf in a sum
+def test_fused_tick_with_a_non_finite_row_is_refused_by_the_python_rows(sawyer, tmp_path):
+    stack = _stack(sawyer)
+    cs = CompiledStack(stack, sawyer, check_every=10**6, cache_dir=tmp_path)
+    r = make_resolver("pinv")
+    ticks = _ticks(sawyer, stack)
+    cs.solve(r, sawyer, next(ticks))  # tick 0: certified
+    m = next(ticks)
+    posture = stack.tasks[-1]
+    posture.kp = np.full(sawyer.n, np.inf)  # packed into the C inputs: its rows are not finite
+    with pytest.raises(NonFiniteError, match="posture") as info:  # the Python rows refuse it
+        cs.solve(r, sawyer, m)
+    assert "non-finite" in str(info.value)
+    assert not cs.last_compiled

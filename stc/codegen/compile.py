@@ -142,6 +142,14 @@ class CompiledFunction:
         res = (_PTR * self.sz_res)(*[a.ctypes.data_as(_PTR) for a in outputs])
         return arg, res, inputs, outputs
 
+    def addresses(self, plan: tuple) -> tuple[np.ndarray, np.ndarray]:
+        """For a compiled caller (solvers/pinv_fused.py): int64 ``[function, plan's argument
+        pointers, iw, w]`` and a zeroed result-pointer array of the function's size, whose slot 0
+        the caller points at its output. Valid while this object and ``plan`` live."""
+        fn = ctypes.cast(self._fn, ctypes.c_void_p).value
+        addr = [fn, ctypes.addressof(plan[0]), self._iw.ctypes.data, self._w.ctypes.data]
+        return np.array(addr, np.int64), np.zeros(max(self.sz_res, 1), np.int64)
+
     def call(self, plan: tuple) -> None:
         """One call of the compiled function on the buffers of ``plan``."""
         if self._fn(plan[0], plan[1], self._iw_p, self._w_p, 0) != 0:

@@ -35,7 +35,7 @@ from stc.codegen.compile import CompiledFunction, compile_library, generate_sour
 from stc.codegen.stack_rows import Kinematics, TaskRows, task_rows
 from stc.codegen.stacked_hierarchy import StackedHierarchy, unchecked_level, unchecked_task
 from stc.errors import InputValueError, ShapeError
-from stc.hierarchy import _NO_ROWS, Hierarchy, Level
+from stc.hierarchy import _NO_ROWS, Hierarchy, Level, Solution
 from stc.measurement import Measurement
 from stc.robot import Robot
 from stc.tasks import ForceTask, Stack
@@ -134,6 +134,8 @@ class CompiledStack:
         self._q, self._qd, self._p = (np.zeros(fn.nnz_in(i)) for i in range(3))
         self._out = np.zeros(fn.nnz_out(0))
         self._plan = self.compiled.plan([self._q, self._qd, self._p], [self._out])
+        # solve_fused's view of the same call: the addresses, and a result-pointer array of its own
+        self.call, self.res_ptrs = self.compiled.addresses(self._plan)
         self._layout(fn)
         self.ticks = self.checks = self.failed_checks = self.failures = 0
         self.last_compiled = False
@@ -158,6 +160,8 @@ class CompiledStack:
         self._stateful = [t for t in tasks if isinstance(t, ForceTask)]
         self._views = [self._p[ps] for _, _, ps, _, _ in self._tasks]  # bound once
         switching = any(part.act is not None for part in self.parts)
+        if any(part.phi is not None and part.act is None for part in self.parts):
+            raise AssertionError("a task keeps phi without switching rows")  # see stacked()
         self._no_switching = None if switching else (_NO_ROWS,) * len(self.stack.levels)
         self._names = ["+".join(t.name for t in lv) for lv in self.stack.levels]
         # per level, its tasks' (name, rows); the levels' row offsets (StackedHierarchy)
@@ -188,16 +192,11 @@ class CompiledStack:
         if not math.isfinite(self._out[-1]):
             return None
         out = self._out.copy()  # one copy: the recorder keeps hierarchies
+        if self._no_switching is not None:  # no switching rows: the buffer is the stacked rows
+            return self.stacked(out)
         na, nb, nc, nd = self._cuts
         A = out[:na].reshape(self.rows, self.columns)
         b, act, phi = out[na:nb], out[nb:nc], out[nc:nd]
-        if self._no_switching is not None:  # no switching rows: the buffer is the stacked rows
-            for t, part, _, _, fs in self._tasks:
-                if fs is not None and part.unpack is not None:
-                    part.unpack(t, phi[fs])
-            return StackedHierarchy(
-                A, b, self._offsets, self._level_rows, self._names, self._no_switching
-            )
         tasks = []
         for t, part, _, rs, fs in self._tasks:
             sw = act[rs] if part.act is not None else None
@@ -228,20 +227,70 @@ class CompiledStack:
             levels.append(Level(tasks, name=name))
         return Hierarchy(levels)
 
-    def hierarchy(self, robot: Robot, m: Measurement) -> Hierarchy:
-        """This tick's hierarchy, as ``stack.hierarchy(robot, m)`` (module docstring)."""
+    def _begin(self, robot: Robot, m: Measurement) -> bool:
+        """A tick's start: the checks, the count, the stateful tasks' update; whether to certify."""
         if robot is not self.robot:
             raise InputValueError(f"CompiledStack: built for {self.robot!r}, called with {robot!r}")
         if m.q.shape != self._q.shape or m.qd.shape != self._qd.shape:
             raise ShapeError("measurement q, qd", f"({self.robot.n},)", m.q.shape)
         check = self.ticks % self.check_every == 0
         self.ticks += 1
+        self.last_compiled = False  # until this tick's compiled rows answer
         for t in self._stateful:
             t.advance(m)
+        return check
+
+    def hierarchy(self, robot: Robot, m: Measurement) -> Hierarchy:
+        """This tick's hierarchy, as ``stack.hierarchy(robot, m)`` (module docstring)."""
+        check = self._begin(robot, m)
         h = self.compiled_rows(m)
         if h is not None and not check:
             self.last_compiled = True
             return h
+        return self._certify(h, m)
+
+    def solve(self, resolver, robot: Robot, m: Measurement) -> Solution:
+        """``resolver.solve(self.hierarchy(robot, m))``; for a resolver with ``solve_fused``
+        (pinv) and a stack without switching rows, the rows and the solve in one compiled call
+        on ticks that are not certified (solvers/pinv_fused.py; the same answer to rounding)."""
+        fused = getattr(resolver, "solve_fused", None)
+        if fused is None or self._no_switching is None:
+            return resolver.solve(self.hierarchy(robot, m))
+        if self._begin(robot, m):  # a certificate tick: the Python rows are computed anyway
+            return resolver.solve(self._certify(self.compiled_rows(m), m))
+        self._pack(m)
+        sol = fused(self, np.empty(self._out.size))  # the buffer a StackedHierarchy would keep
+        if sol is None:  # a row is not finite: the Python rows answer
+            return resolver.solve(self._certify(None, m))
+        self.last_compiled = True
+        return sol
+
+    # -- what solve_fused reads (solvers/pinv_fused.py) ------------------------------------
+    @property
+    def offsets(self) -> np.ndarray:
+        return self._offsets
+
+    @property
+    def no_switching(self):
+        return self._no_switching
+
+    def fill(self, out: np.ndarray) -> bool:
+        """The C call (on the packed inputs) into ``out``; whether every row is finite."""
+        self.compiled.call(self._plan)
+        np.copyto(out, self._out)
+        return math.isfinite(out[-1])
+
+    def stacked(self, out: np.ndarray) -> StackedHierarchy:
+        """The :class:`StackedHierarchy` of a filled buffer."""
+        na, nb = self._cuts[:2]
+        A = out[:na].reshape(self.rows, self.columns)
+        return StackedHierarchy(
+            A, out[na:nb], self._offsets, self._level_rows, self._names, self._no_switching
+        )
+
+    def _certify(self, h: Hierarchy | None, m: Measurement) -> Hierarchy:
+        """The compiled rows ``h`` if they equal the Python rows, else the Python rows (and the
+        failure counted and logged); ``h = None``: a compiled row was not finite."""
         # the Python rows last: the switching tasks keep the phi their compute wrote
         ref = self.python_rows(m)
         if h is None:

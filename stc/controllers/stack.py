@@ -109,8 +109,10 @@ class StackController:
 
     def step(self, m: Measurement) -> Command:
         self.config.set_targets(m.t - self.t0)
-        rows = self.config.stack if self.compiled is None else self.compiled
-        sol = self.resolver.solve(rows.hierarchy(self.robot, m))
+        if self.compiled is None:
+            sol = self.resolver.solve(self.config.stack.hierarchy(self.robot, m))
+        else:  # rows and solve in one compiled call where the resolver can (solve_fused)
+            sol = self.compiled.solve(self.resolver, self.robot, m)
         info = solution_info(sol)
         if self.compiled is not None:
             info["compiled"] = self.compiled.last_compiled

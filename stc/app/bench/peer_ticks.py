@@ -115,6 +115,8 @@ def stc_ticks(
 
         def tick(i: int, targets=targets, rows=rows, r=r) -> object:
             _write_targets(targets[i])
+            if isinstance(rows, CompiledStack):  # as the stack controller ticks (solve_fused)
+                return rows.solve(r, robot, ms[i])
             return r.solve(rows.hierarchy(robot, ms[i]))
 
         meta = {"name": name, "resolver": key, "compiled_rows": compiled, "n": robot.n,
