@@ -29,11 +29,20 @@ class RecordingResolver:
         self.qp_native = bool(getattr(inner, "qp_native", False))
         self.keep = keep
         self.ticks: list[tuple[Hierarchy, Solution]] = []
+        if hasattr(inner, "solve_fused"):  # offered only where inner offers it
+            self.solve_fused = self._solve_fused
 
     def solve(self, hierarchy: Hierarchy) -> Solution:
         sol = self.inner.solve(hierarchy)
         if self.keep:
             self.ticks.append((hierarchy, sol))
+        return sol
+
+    def _solve_fused(self, rows, out):
+        """``inner.solve_fused``, keeping the rows it solved (``out`` is the tick's own)."""
+        sol = self.inner.solve_fused(rows, out)  # type: ignore[attr-defined]  # checked at init
+        if sol is not None and self.keep:
+            self.ticks.append((rows.stacked(out), sol))
         return sol
 
 

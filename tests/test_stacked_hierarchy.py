@@ -115,3 +115,17 @@ def test_fused_tick_with_a_non_finite_row_is_refused_by_the_python_rows(sawyer, 
         cs.solve(r, sawyer, m)
     assert "non-finite" in str(info.value)
     assert not cs.last_compiled
+
+
+def test_a_recording_resolver_keeps_the_rows_of_the_fused_ticks(sawyer, tmp_path):
+    from solvers.replay import RecordingResolver, replay
+
+    stack = _stack(sawyer)
+    cs = CompiledStack(stack, sawyer, check_every=4, cache_dir=tmp_path)
+    rec = RecordingResolver(make_resolver("pinv"))
+    sols = [cs.solve(rec, sawyer, m) for m in _ticks(sawyer, stack)]
+    assert len(rec.ticks) == len(sols) == 12
+    assert sum(isinstance(h, StackedHierarchy) for h, _ in rec.ticks) == 12
+    out = replay(rec.ticks, make_resolver("cascade", backend="daqp"))  # the levels, built late
+    assert out["failures"] == 0 and out["max_rel"] < 1e-9
+    assert not hasattr(RecordingResolver(make_resolver("cascade", backend="daqp")), "solve_fused")
