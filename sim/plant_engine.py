@@ -206,10 +206,19 @@ class SubstepRunner:
             raise RuntimeError("the F/T site's axis sensors must be consecutive")
         self._adr = np.array([adr["ft_force"], adr["ft_torque"], axes, adr["tool_com"]], np.int64)
         self._sd = data.sensordata  # a view: MjData never reallocates its buffer
+        self.replay: PhysicsReplay | None = None  # stc bench: the ticks' bare physics, timed
 
     def run(self, writes: list | None) -> None:
         """The steps; ``writes`` ``[(array, index, values), ...]`` put ``values[k]`` into
         ``array[index]`` before step ``k`` (a scene's scripted motion)."""
+        if self.replay is None:
+            self._run(writes)
+            return
+        self.replay.before(writes)
+        self._run(writes)
+        self.replay.after()
+
+    def _run(self, writes: list | None) -> None:
         m, d, buf, sd, step = self.model, self.data, self.sensordata, self._sd, mujoco.mj_step
         if writes is None and self.last_only:
             step(m, d, nstep=self.nstep)  # one C call
@@ -253,3 +262,43 @@ def physics_only_factor(model: mujoco.MjModel, data: mujoco.MjData, seconds: flo
     t0 = time.perf_counter()
     mujoco.mj_step(model, d, nstep=nstep)
     return nstep * model.opt.timestep / (time.perf_counter() - t0)
+
+
+class PhysicsReplay:
+    """The bare physics of a run's own ticks: at every tick's start (the scene's and the servo's
+    writes made), the state is copied and, once the tick has run, its substeps are run again on
+    the copy in one ``mj_step(nstep=...)`` call, timed. ``factor`` is the real-time factor of
+    those calls alone: the limit of a plant loop on this run's states (a state at rest, as
+    :func:`physics_only_factor` takes, steps faster than a tool sliding on a sheet). Ticks with
+    per-substep writes (a scripted moving workpiece) are not replayed; ``skipped`` counts them.
+    Attach with ``SubstepRunner.replay = PhysicsReplay(runner)`` (never in a timed loop); the
+    copy runs the same steps, so its state stays the run's (checked in tests/test_plant_engine)."""
+
+    def __init__(self, runner: SubstepRunner):
+        self.runner, self.copy = runner, mujoco.MjData(runner.model)
+        self.seconds, self.steps, self.skipped = 0.0, 0, 0
+        self._pending = False
+
+    def before(self, writes) -> None:
+        """At a tick's start (the scene's and the servo's writes made): copy the state."""
+        self._pending = writes is None
+        if writes is not None:
+            self.skipped += 1
+            return
+        mujoco.mj_copyData(self.copy, self.runner.model, self.runner.data)
+
+    def after(self) -> None:
+        """Once the tick has run: its substeps again on the copy, timed (the model's
+        parameters are still the tick's)."""
+        if not self._pending:
+            return
+        self._pending = False
+        r = self.runner
+        t0 = time.perf_counter()
+        mujoco.mj_step(r.model, self.copy, nstep=r.nstep)
+        self.seconds += time.perf_counter() - t0
+        self.steps += r.nstep
+
+    @property
+    def factor(self) -> float:
+        return self.steps * self.runner.model.opt.timestep / self.seconds if self.seconds else 0.0

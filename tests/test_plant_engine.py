@@ -130,3 +130,17 @@ def test_jointed_polishing_base_moves_along_its_path_with_its_velocity(engine):
     dof = plant.model.jnt_dofadr[plant.model.body_jntadr[base]]
     np.testing.assert_allclose(d.qvel[dof : dof + 4], v, atol=1e-7)  # the sheet's push
     assert np.abs(v[:3]).max() > 0.01  # m/s: a real surface velocity
+
+
+def test_physics_replay_steps_the_run_s_own_states():
+    from sim.plant_engine import PhysicsReplay
+
+    plant = Plant(make_scene("polishing", {}), PlantConfig(servo="velocity", engine="c"))
+    replay = plant._runner.replay = PhysicsReplay(plant._runner)
+    for k in range(15):
+        plant.apply(Command("velocity", np.full(plant.n, 0.1 * math.sin(0.3 * k))))
+        plant.step()
+        # the copy ran the same substeps from the same state: the same state, bitwise
+        assert np.array_equal(replay.copy.qpos, plant.data.qpos), k
+        assert np.array_equal(replay.copy.qvel, plant.data.qvel), k
+    assert replay.steps == 15 * plant.substeps and replay.skipped == 0 and replay.factor > 0

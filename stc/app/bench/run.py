@@ -151,7 +151,7 @@ def closed_loop_speed(seconds: float) -> dict:
     loop is not measured: its keys are absent and ``compiled_not_measured`` says why."""
     from sim.loop import run_loop
     from sim.plant import Plant, PlantConfig
-    from sim.plant_engine import physics_only_factor
+    from sim.plant_engine import PhysicsReplay, physics_only_factor
     from sim.scenes import make_scene
     from stc.codegen.compiled_tick import CompiledTick000
     from stc.config import build_dataclass, load_config
@@ -185,9 +185,18 @@ def closed_loop_speed(seconds: float) -> dict:
              f"{result.realtime_factor:.1f} x real time, "
              f"{steps / result.wall_time_s:.0f} physics steps/s")  # fmt: skip
         if key == "_c":  # bare mj_step from the end of the run: the tool pressed on the sheet
-            out["physics_only_factor"] = physics_only_factor(plant.model, plant.data, seconds)
-            _say(f"  bare physics, same scene in contact: {out['physics_only_factor']:.1f} x "
-                 "real time")  # fmt: skip
+            out["physics_only_factor_final_state"] = physics_only_factor(
+                plant.model, plant.data, seconds
+            )
+            # the limit the targets take: the bare substeps of this run's own ticks, replayed
+            plant = Plant(make_scene("polishing", cfg.scene), plant.config)
+            replay = plant._runner.replay = PhysicsReplay(plant._runner)
+            ctrl = SurfaceTreatment(plant.robot, params, make_resolver("pinv"), plant.config.Ts)
+            run_loop(plant, ctrl, seconds)
+            out["physics_only_factor"] = replay.factor
+            _say(f"  bare physics of the run's own ticks (in contact, the tool sliding): "
+                 f"{replay.factor:.1f} x real time; from the final state at rest: "
+                 f"{out['physics_only_factor_final_state']:.1f} x")  # fmt: skip
     return out
 
 

@@ -90,7 +90,8 @@ def evaluate(data: dict) -> list[dict]:
         ("closed loop 000, compiled tick / bare physics",
          _ratio(loop.get("realtime_factor_compiled_c", math.nan),
                 loop.get("physics_only_factor", math.nan)), 0.8, ">=",
-         "closed_loop realtime_factor_compiled_c / physics_only_factor (c engine, same scene)"),
+         "closed_loop realtime_factor_compiled_c / physics_only_factor (c engine, the bare "
+         "substeps of the run's own ticks, replayed: sim.plant_engine.PhysicsReplay)"),
         ("pink tick / stc compiled stack tick (pinv)", _pink_over(data, COMPILED_STACK), 10.0,
          ">=", f"stack tick_ratios pink tick / {COMPILED_STACK} (medians, interleaved)"),
         ("pink tick / stc stack tick (pinv, Python rows)", _pink_over(data, "stc tick pinv"),
