@@ -159,6 +159,9 @@ class CompiledStack:
         self._cuts = (na, na + r0, na + 2 * r0, na + 2 * r0 + max(f0, 1))  # A | b | act | phi | sum
         self._stateful = [t for t in tasks if isinstance(t, ForceTask)]
         self._views = [self._p[ps] for _, _, ps, _, _ in self._tasks]  # bound once
+        self._packers = [
+            (part.pack, t, v) for (t, part, *_), v in zip(self._tasks, self._views, strict=True)
+        ]
         switching = any(part.act is not None for part in self.parts)
         if any(part.phi is not None and part.act is None for part in self.parts):
             raise AssertionError("a task keeps phi without switching rows")  # see stacked()
@@ -181,8 +184,8 @@ class CompiledStack:
         np.copyto(self._q, m.q)
         np.copyto(self._qd, m.qd)
         robot = self.robot
-        for (t, part, _, _, _), view in zip(self._tasks, self._views, strict=True):
-            part.pack(t, robot, m, view)
+        for pack, t, view in self._packers:
+            pack(t, robot, m, view)
 
     def compiled_rows(self, m: Measurement) -> Hierarchy | None:
         """The compiled rows for the tasks' current state (no state update); ``None`` if a row
