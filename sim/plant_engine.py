@@ -271,21 +271,26 @@ class PhysicsReplay:
     those calls alone: the limit of a plant loop on this run's states (a state at rest, as
     :func:`physics_only_factor` takes, steps faster than a tool sliding on a sheet). Ticks with
     per-substep writes (a scripted moving workpiece) are not replayed; ``skipped`` counts them.
-    Attach with ``SubstepRunner.replay = PhysicsReplay(runner)`` (never in a timed loop); the
-    copy runs the same steps, so its state stays the run's (checked in tests/test_plant_engine)."""
+    Attach with ``SubstepRunner.replay = PhysicsReplay(runner)``: a timed loop subtracts
+    ``overhead_s`` (copies and replays), so that the loop and its bare physics are measured on
+    the same ticks, interleaved. The copy runs the same steps, so its state stays the run's
+    (checked in tests/test_plant_engine)."""
 
     def __init__(self, runner: SubstepRunner):
         self.runner, self.copy = runner, mujoco.MjData(runner.model)
         self.seconds, self.steps, self.skipped = 0.0, 0, 0
+        self.overhead_s = 0.0  # all the time spent here, copies included: a loop subtracts it
         self._pending = False
 
     def before(self, writes) -> None:
         """At a tick's start (the scene's and the servo's writes made): copy the state."""
+        t0 = time.perf_counter()
         self._pending = writes is None
         if writes is not None:
             self.skipped += 1
             return
         mujoco.mj_copyData(self.copy, self.runner.model, self.runner.data)
+        self.overhead_s += time.perf_counter() - t0
 
     def after(self) -> None:
         """Once the tick has run: its substeps again on the copy, timed (the model's
@@ -296,8 +301,10 @@ class PhysicsReplay:
         r = self.runner
         t0 = time.perf_counter()
         mujoco.mj_step(r.model, self.copy, nstep=r.nstep)
-        self.seconds += time.perf_counter() - t0
+        t1 = time.perf_counter()
+        self.seconds += t1 - t0
         self.steps += r.nstep
+        self.overhead_s += time.perf_counter() - t0
 
     @property
     def factor(self) -> float:

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from collections.abc import Callable
@@ -146,9 +147,12 @@ def scaling_cases(quick: bool, repeats: int) -> tuple[list[dict], dict]:
 
 def closed_loop_speed(seconds: float) -> dict:
     """Simulated seconds per wall second of the 000 polishing run (pinv), per plant engine with
-    the Python tick, with the compiled tick (stc.codegen) on the "c" engine, and of bare physics
-    on the same scene in contact (docs/performance.md). Without a C compiler the compiled-tick
-    loop is not measured: its keys are absent and ``compiled_not_measured`` says why."""
+    the Python tick, with the compiled tick (stc.codegen) on the "c" engine, and of bare physics:
+    ``physics_only_factor``, the very substeps of the compiled-tick loop replayed on a copy
+    between its ticks (sim.plant_engine.PhysicsReplay, its time taken out of the loop's), and
+    ``physics_only_factor_final_state``, bare steps from the c run's final state at rest
+    (docs/performance.md). Without a C compiler the compiled-tick loop is not measured: its keys
+    are absent and ``compiled_not_measured`` says why."""
     from sim.loop import run_loop
     from sim.plant import Plant, PlantConfig
     from sim.plant_engine import PhysicsReplay, physics_only_factor
@@ -176,27 +180,30 @@ def closed_loop_speed(seconds: float) -> dict:
                 out["compiled_not_measured"] = str(exc)
                 _say(f"  closed loop polishing, compiled tick: not measured ({exc})")
                 continue
+        replay = None
+        if tick == "compiled":  # the same ticks' bare physics, replayed between them (untimed)
+            replay = plant._runner.replay = PhysicsReplay(plant._runner)
         result = run_loop(plant, ctrl, seconds)
+        wall = result.wall_time_s - (replay.overhead_s if replay else 0.0)
         steps = result.ticks * plant.substeps
-        out.update({f"sim_s{key}": result.sim_time_s, f"wall_s{key}": result.wall_time_s,
-                    f"realtime_factor{key}": result.realtime_factor,
-                    f"physics_steps_per_s{key}": steps / result.wall_time_s})  # fmt: skip
-        _say(f"  closed loop polishing ({engine} engine, {tick} tick): "
-             f"{result.realtime_factor:.1f} x real time, "
-             f"{steps / result.wall_time_s:.0f} physics steps/s")  # fmt: skip
+        out.update({f"sim_s{key}": result.sim_time_s, f"wall_s{key}": wall,
+                    f"realtime_factor{key}": result.sim_time_s / wall,
+                    f"physics_steps_per_s{key}": steps / wall})  # fmt: skip
+        _say(
+            f"  closed loop polishing ({engine} engine, {tick} tick): "
+            f"{result.sim_time_s / wall:.1f} x real time, {steps / wall:.0f} physics steps/s"
+        )
         if key == "_c":  # bare mj_step from the end of the run: the tool pressed on the sheet
             out["physics_only_factor_final_state"] = physics_only_factor(
                 plant.model, plant.data, seconds
             )
-            # the limit the targets take: the bare substeps of this run's own ticks, replayed
-            plant = Plant(make_scene("polishing", cfg.scene), plant.config)
-            replay = plant._runner.replay = PhysicsReplay(plant._runner)
-            ctrl = SurfaceTreatment(plant.robot, params, make_resolver("pinv"), plant.config.Ts)
-            run_loop(plant, ctrl, seconds)
+        if replay is not None:  # the limit the target takes: this loop's own ticks, bare
             out["physics_only_factor"] = replay.factor
-            _say(f"  bare physics of the run's own ticks (in contact, the tool sliding): "
-                 f"{replay.factor:.1f} x real time; from the final state at rest: "
-                 f"{out['physics_only_factor_final_state']:.1f} x")  # fmt: skip
+            _say(
+                f"  bare physics of the same ticks (in contact, the tool sliding), replayed "
+                f"between them: {replay.factor:.1f} x real time; from the c run's final state "
+                f"at rest: {out.get('physics_only_factor_final_state', math.nan):.1f} x"
+            )
     return out
 
 
