@@ -143,6 +143,56 @@ def test_certificate_every_tick_and_a_stale_graph_caught(tmp_path, caplog):
     ref_A = robot.frame_jacobian(ms[4].q, "panda_link4", "world")
     world = [t for lv in h.levels for t in lv.tasks if t.name == "world"][0]
     np.testing.assert_array_equal(world.A, ref_A)  # the Python rows answered
+    # stale from now on: the Python rows answer without a certificate, until reset
+    h = cs.hierarchy(robot, ms[5])
+    assert cs.stale and not cs.last_compiled and cs.checks == 5
+    world = [t for lv in h.levels for t in lv.tasks if t.name == "world"][0]
+    np.testing.assert_array_equal(world.A, robot.frame_jacobian(ms[5].q, "panda_link4", "world"))
+    cs.reset()
+    assert not cs.stale
+    cs.hierarchy(robot, ms[0])  # the first tick after reset is certified: still stale
+    assert cs.stale and cs.failed_checks == 2
+
+
+def test_a_stale_graph_stays_refused_between_certificates(tmp_path):
+    from solvers import make_resolver
+
+    robot = get_robot("panda")
+    stack = Stack([[FrameTask("tool", kp=5.0, kd=3.0, name="f")], [PostureTask(1.0, 2.0)]])
+    _targets(stack, robot, np.random.default_rng(1))
+    cs = CompiledStack(stack, robot, check_every=3, cache_dir=tmp_path)
+    r = make_resolver("pinv")
+    ms = _measurements(robot, 8)
+    cs.solve(r, robot, ms[0])  # certified
+    stack["f"].frame = "panda_link4"
+    for m in ms[1:3]:  # not checked: the stale graph answers (the window of check_every)
+        cs.solve(r, robot, m)
+        assert cs.last_compiled
+    cs.solve(r, robot, ms[3])  # the certificate finds it
+    assert cs.stale and cs.failed_checks == 1
+    for m in ms[4:]:  # and the fused path never answers again
+        sol = cs.solve(r, robot, m)
+        ref = r.solve(stack.hierarchy(robot, m))
+        assert not cs.last_compiled
+        np.testing.assert_allclose(sol.x, ref.x, rtol=1e-12, atol=1e-12)
+
+
+@pytest.mark.parametrize(
+    "make, option",
+    [
+        (lambda: FrameTask("tool", kp=5.0, kd=3.0, drift="backward", Ts=0.02), "drift"),
+        (lambda: FrameTask("tool", kp=5.0, kd=3.0, orientation="rpy", Ts=0.02), "orientation"),
+        (lambda: FrameTask("tool", kp=5.0, kd=3.0, target_rates="backward", Ts=0.02),
+         "target_rates"),
+        (lambda: JointLimitTask(margin=0.1, gain=1.0, switching="discrete", Ts=0.02),
+         "switching"),
+        (lambda: JointSpeedLimitTask(gain=1.0, switching="discrete", Ts=0.02), "switching"),
+    ],
+)  # fmt: skip
+def test_options_the_graph_does_not_mirror_are_refused(make, option, tmp_path):
+    robot = get_robot("panda")
+    with pytest.raises(NotCompilable, match=option):
+        CompiledStack(Stack([[make()], [PostureTask(1.0, 2.0)]]), robot, cache_dir=tmp_path)
 
 
 def test_an_unknown_task_is_a_typed_error_naming_it(tmp_path):

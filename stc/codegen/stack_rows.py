@@ -86,9 +86,28 @@ def log3_sx(R: ca.SX) -> ca.SX:
     return ca.if_else(theta > np.pi - 1e-2, near_pi, regular)
 
 
+def _refuse_options(task: TaskBase, given: dict, compiled: dict) -> None:
+    """NotCompilable unless every option the compiler reads as fixed has the value it mirrors:
+    a graph of other rows than the task's would answer on every tick between certificates."""
+    for key, value in given.items():
+        if value != compiled[key]:
+            raise NotCompilable(
+                task.name,
+                type(task).__name__,
+                f"the compiled rows take {key}={compiled[key]!r}, the task has {value!r}",
+            )
+
+
 def frame_rows(task: FrameTask, kin: Kinematics) -> TaskRows:
     """:meth:`FrameTask.compute` (000 eq. (29)-(30)) and :meth:`FrameTask.velocity_rows` (003
-    eq. (3), (18)); ``p = [T_ref(16, row-major), v_ref(6), a_ref(6), kp(6), kd(6)]``."""
+    eq. (3), (18)); ``p = [T_ref(16, row-major), v_ref(6), a_ref(6), kp(6), kd(6)]``. The log
+    orientation error, the exact drift and given target rates only."""
+    _refuse_options(
+        task,
+        {"orientation": task.orientation, "drift": task.drift_mode,
+         "target_rates": task.target_rates},
+        {"orientation": "log", "drift": "exact", "target_rates": "given"},
+    )  # fmt: skip
     p = ca.SX.sym(f"p_{task.name}", 40)
     T, Jw, Jl, drift = kin.frame(task.frame)
     R = T[:3, :3]
@@ -143,6 +162,7 @@ def joint_limit_rows(task: JointLimitTask, kin: Kinematics) -> TaskRows:
     """003 eq. (25) on the limits: ``phi = [q - (q_max - margin) + K qd; (q_min + margin) - q -
     K qd]``, rows ``[K I; -K I] qdd = -u+`` while ``phi > 0`` (002 eq. (17)); in velocity form
     ``A qd <= -sigma``. ``p = [margin(n), K, u+]``; a joint without a limit has no active row."""
+    _refuse_options(task, {"switching": task.switching}, {"switching": "paper"})  # 002 eq. (9)
     robot, n, q, qd = kin.robot, kin.robot.n, kin.q, kin.qd
     p = ca.SX.sym(f"p_{task.name}", n + 2)
     margin, K, gain = p[:n], p[n], p[n + 1]
@@ -173,6 +193,7 @@ def joint_speed_limit_rows(task: JointSpeedLimitTask, kin: Kinematics) -> TaskRo
     """003 eq. (12) per joint: ``phi = |qd| - qd_max``, rows ``diag(sign qd) qdd = -u+`` while
     ``phi > 0`` (002 eq. (17)); velocity form ``[I; -I] qd <= [qd_max; qd_max]``.
     ``p = [qd_max(n), u+]``."""
+    _refuse_options(task, {"switching": task.switching}, {"switching": "paper"})  # 002 eq. (9)
     n, qd = kin.robot.n, kin.qd
     p = ca.SX.sym(f"p_{task.name}", n + 1)
     lim, gain = p[:n], p[n]

@@ -19,7 +19,11 @@ computed too (they advance the tasks' state, as the Python tick does), the compi
 from the same state and compared, to :data:`RTOL` relative per task (``max |dA|, |db|`` over
 ``max(1, max |A|, |b|)``; the activations exactly); a mismatch, or a non-finite compiled row on
 any tick, makes the Python rows answer and is counted in ``failures`` (``failed_checks`` for
-mismatches) and logged.
+mismatches) and logged. A mismatch also marks the graph ``stale``: rows of another graph may
+have answered since the last check (a frame changed after the build), so the Python rows answer
+every tick until :meth:`CompiledStack.reset`. A task option the graph does not mirror (a
+``FrameTask`` with another orientation error, drift or target rates; discrete switching) is
+refused at build time (``NotCompilable``), not left to the certificate.
 """
 
 from __future__ import annotations
@@ -138,6 +142,7 @@ class CompiledStack:
         self.call, self.res_ptrs = self.compiled.addresses(self._plan)
         self._layout(fn)
         self.ticks = self.checks = self.failed_checks = self.failures = 0
+        self.stale = False  # set by a failed certificate (module docstring)
         self.last_compiled = False
         self.last_disagreement = 0.0
 
@@ -177,8 +182,10 @@ class CompiledStack:
         self._offsets = np.array(offsets, np.int64)
 
     def reset(self) -> None:
-        """Certify the next tick (call after the stack's own reset)."""
+        """Certify the next tick (call after the stack's own reset); a graph found stale is
+        tried again (its first certificate decides)."""
         self.ticks = 0
+        self.stale = False
 
     def _pack(self, m: Measurement) -> None:
         np.copyto(self._q, m.q)
@@ -246,6 +253,8 @@ class CompiledStack:
     def hierarchy(self, robot: Robot, m: Measurement) -> Hierarchy:
         """This tick's hierarchy, as ``stack.hierarchy(robot, m)`` (module docstring)."""
         check = self._begin(robot, m)
+        if self.stale:  # a certificate failed: the graph is not trusted again until reset
+            return self.python_rows(m)
         h = self.compiled_rows(m)
         if h is not None and not check:
             self.last_compiled = True
@@ -257,7 +266,7 @@ class CompiledStack:
         (pinv) and a stack without switching rows, the rows and the solve in one compiled call
         on ticks that are not certified (solvers/pinv_fused.py; the same answer to rounding)."""
         fused = getattr(resolver, "solve_fused", None)
-        if fused is None or self._no_switching is None:
+        if fused is None or self._no_switching is None or self.stale:
             return resolver.solve(self.hierarchy(robot, m))
         if self._begin(robot, m):  # a certificate tick: the Python rows are computed anyway
             return resolver.solve(self._certify(self.compiled_rows(m), m))
@@ -305,7 +314,11 @@ class CompiledStack:
                 self.last_compiled = True
                 return h
             self.failed_checks += 1
-            why = f"compiled rows differ from the Python rows by {self.last_disagreement:.3g}"
+            self.stale = True  # rows of another graph may have answered since the last check
+            why = (
+                f"compiled rows differ from the Python rows by {self.last_disagreement:.3g}; "
+                "the Python rows answer every tick until reset()"
+            )
         self.failures += 1
         self.last_compiled = False
         log.warning(
