@@ -31,7 +31,10 @@ circling until ``max_iter`` (docs/formulations.md, "Inequality rows"). One degen
 resolved instead: a row dropped that blocks the very next step at once (a step of rounding's
 size) moved nothing, so it is kept and is no candidate for dropping until ``x`` moves; if no
 other row is to be dropped, the conditions hold with it (003's discrete rows: a speed bound
-and a plane met together, the sign decided by a level 1.7e-6 from met).
+and a plane met together, the sign decided by a level 1.7e-6 from met), provided that only a
+lower level asks for its release. Where the kept row's own level does, that level is left
+short by a vertex rounding decided, and the loop stops as :attr:`Status.FAILED` too
+(:func:`_own_level_objects`; draw 489 on another host ends there instead of cycling).
 """
 
 from __future__ import annotations
@@ -41,7 +44,15 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from solvers.lexicographic import SIGN_TOL, compressed_levels, recursion, row_scale, to_drop
+from solvers.lexicographic import (
+    SIGN_TOL,
+    _met,
+    compressed_levels,
+    multipliers,
+    recursion,
+    row_scale,
+    to_drop,
+)
 from stc.hierarchy import Hierarchy, Solution, Status
 
 
@@ -80,6 +91,28 @@ def _most_violated(levels, working, x) -> tuple[int, int] | None:
         if v[i] > worst:
             worst, pick = float(v[i]), (j, i)
     return pick
+
+
+def _own_level_objects(levels, working, steps, x, keep) -> tuple[int, int] | None:
+    """A kept row (module docstring) whose *own* level's multiplier has the wrong sign, or None.
+
+    Keeping a dropped row that blocks at once is right where only a lower level would gain by
+    its release (003's speed rows: the cascades agree to 1e-12); where its own level would, the
+    higher level is left short of its optimum by a vertex rounding decided (inequality draw
+    489 of ``deficient_linked`` on an AMD EPYC host: a level-0 residual of 1.2e-4 where the
+    cascades reach 1e-10, marked solved), and the loop cannot certify its answer."""
+    p = len(levels)
+    for j, r in sorted(keep):
+        W = working[j]
+        if r not in W or (j + 1 < p and _met(steps[j + 1], x)):
+            continue  # released since, or its own level is met: it wants nothing
+        t = W.index(r)
+        G = levels[j].G[W]
+        unit = steps[j].cs * np.linalg.norm(G[t]) / max(1.0, float(np.linalg.norm(x)))
+        mu = multipliers(steps, x, j + 1)[j][steps[j].m_eq + t] * unit
+        if mu < -SIGN_TOL:
+            return j, r
+    return None
 
 
 def _key(working) -> tuple:
@@ -160,6 +193,14 @@ def active_set_loop(levels, working, x, target, max_iter: int, who: str) -> Loop
             steps = steps()
         drop = to_drop(levels, working, steps, x, frozenset(keep))
         if drop is None:
+            unsure = _own_level_objects(levels, working, steps, x, keep)
+            if unsure is not None:  # a kept row its own level wants released: not certified
+                message = (
+                    f"{who} active set: degenerate vertex, row {unsure[1]} of level {unsure[0]} "
+                    "blocks its own release while its level's multiplier asks for it (rows "
+                    "nearly dependent: a sign decided by rounding); no answer"
+                )
+                return LoopResult(Status.FAILED, x, working, [], iterations, message, extras)
             return LoopResult(Status.SOLVED, x, working, steps, iterations, "", extras)
         working[drop[0]].remove(drop[1])
         dropped = drop

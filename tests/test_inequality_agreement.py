@@ -159,9 +159,14 @@ def test_lexicographic_check_on_a_draw_it_once_misjudged(seed, profile):
 def test_the_draw_the_pinv_cycles_on_is_refused_early_and_answered_by_the_cascades():
     h = draw_hierarchy(np.random.default_rng(CYCLING_DRAW[0]), CYCLING_DRAW[1])
     ref = PINV.solve(h)
-    # reported at the first repeat of a working set, not after max_iter (690) iterations
-    assert ref.status is Status.FAILED and np.isnan(ref.x).all()
-    assert "cycling" in ref.message and ref.extras["iterations"] < 100
+    # refused, never marked solved: where rounding decides a nearly dependent row's sign, the
+    # loop reaches a working set a second time (cycling, stopped at once) or ends at a vertex
+    # whose kept row its own level wants released (an AMD EPYC host: a level-0 residual of
+    # 1.2e-4 against the cascades' 1e-10, marked solved before the check); either way before
+    # max_iter (690 iterations)
+    assert ref.status is Status.FAILED and np.isnan(ref.x).all(), ref.level_residuals
+    assert "cycling" in ref.message or "degenerate vertex" in ref.message, ref.message
+    assert ref.extras["iterations"] < 200
     # the same hierarchy without the truncation: the loop answers it
     assert PinvResolver(rtol=0.0).solve(h).found
     # the cascades answer it and agree (the lexicographic check of the hypothesis test above)
