@@ -137,44 +137,65 @@ def test_certificate_every_tick_and_a_stale_graph_caught(tmp_path, caplog):
     cs.hierarchy(robot, ms[3])
     assert cs.failures == 0
     stack["world"].frame = "panda_link4"  # a frame baked into the graph: the graph is stale
-    h = cs.hierarchy(robot, ms[4])
-    assert (cs.failed_checks, cs.failures) == (1, 1) and not cs.last_compiled
+    h = cs.hierarchy(robot, ms[4])  # seen by the structure check, before any certificate
+    assert (cs.failed_checks, cs.failures) == (0, 1) and not cs.last_compiled
     assert "the Python rows answer" in caplog.text
     ref_A = robot.frame_jacobian(ms[4].q, "panda_link4", "world")
     world = [t for lv in h.levels for t in lv.tasks if t.name == "world"][0]
     np.testing.assert_array_equal(world.A, ref_A)  # the Python rows answered
     # stale from now on: the Python rows answer without a certificate, until reset
     h = cs.hierarchy(robot, ms[5])
-    assert cs.stale and not cs.last_compiled and cs.checks == 5
+    assert cs.stale and not cs.last_compiled and cs.checks == 4
     world = [t for lv in h.levels for t in lv.tasks if t.name == "world"][0]
     np.testing.assert_array_equal(world.A, robot.frame_jacobian(ms[5].q, "panda_link4", "world"))
     cs.reset()
     assert not cs.stale
     cs.hierarchy(robot, ms[0])  # the first tick after reset is certified: still stale
-    assert cs.stale and cs.failed_checks == 2
+    assert cs.stale and cs.failed_checks == 1
 
 
-def test_a_stale_graph_stays_refused_between_certificates(tmp_path):
+def test_a_structural_change_makes_the_graph_stale_at_once(tmp_path, caplog):
     from solvers import make_resolver
 
     robot = get_robot("panda")
     stack = Stack([[FrameTask("tool", kp=5.0, kd=3.0, name="f")], [PostureTask(1.0, 2.0)]])
     _targets(stack, robot, np.random.default_rng(1))
-    cs = CompiledStack(stack, robot, check_every=3, cache_dir=tmp_path)
+    cs = CompiledStack(stack, robot, check_every=10**6, cache_dir=tmp_path)
     r = make_resolver("pinv")
     ms = _measurements(robot, 8)
     cs.solve(r, robot, ms[0])  # certified
-    stack["f"].frame = "panda_link4"
-    for m in ms[1:3]:  # not checked: the stale graph answers (the window of check_every)
+    cs.solve(r, robot, ms[1])
+    assert cs.last_compiled
+    stack["f"].frame = "tool"  # assigned, but the same: nothing changes
+    cs.solve(r, robot, ms[2])
+    assert cs.last_compiled and not cs.stale
+    stack["f"].frame = "panda_link4"  # baked into the graph: stale before the next rows
+    for m in ms[3:]:  # the fused path never answers again, with no certificate due
+        sol = cs.solve(r, robot, m)
+        ref = r.solve(stack.hierarchy(robot, m))
+        assert cs.stale and not cs.last_compiled
+        np.testing.assert_allclose(sol.x, ref.x, rtol=1e-12, atol=1e-12)
+    assert "frame changed from 'tool' to 'panda_link4'" in caplog.text
+    assert cs.checks == 1 and cs.failures == 1
+
+
+def test_an_array_changed_in_place_is_left_to_the_certificate(tmp_path):
+    from solvers import make_resolver
+
+    robot = get_robot("panda")
+    stack = Stack([[FrameTask("tool", kp=5.0, kd=3.0, name="f", mask="position")],
+                   [PostureTask(1.0, 2.0)]])  # fmt: skip
+    _targets(stack, robot, np.random.default_rng(1))
+    cs = CompiledStack(stack, robot, check_every=3, cache_dir=tmp_path)
+    r = make_resolver("pinv")
+    ms = _measurements(robot, 5)
+    cs.solve(r, robot, ms[0])
+    stack["f"].rows[0] = 3  # in place: no assignment is seen (stc.tasks.structure)
+    for m in ms[1:3]:  # the window of check_every: the graph's rows answer
         cs.solve(r, robot, m)
         assert cs.last_compiled
     cs.solve(r, robot, ms[3])  # the certificate finds it
     assert cs.stale and cs.failed_checks == 1
-    for m in ms[4:]:  # and the fused path never answers again
-        sol = cs.solve(r, robot, m)
-        ref = r.solve(stack.hierarchy(robot, m))
-        assert not cs.last_compiled
-        np.testing.assert_allclose(sol.x, ref.x, rtol=1e-12, atol=1e-12)
 
 
 @pytest.mark.parametrize(

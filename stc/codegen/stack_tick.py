@@ -42,7 +42,7 @@ from stc.errors import InputValueError, ShapeError
 from stc.hierarchy import _NO_ROWS, Hierarchy, Level, Solution
 from stc.measurement import Measurement
 from stc.robot import Robot
-from stc.tasks import ForceTask, Stack
+from stc.tasks import ForceTask, Stack, structure
 from stc.tasks.base import TaskBase
 
 log = logging.getLogger(__name__)
@@ -84,6 +84,23 @@ def _hierarchy(levels: list[Level], no_switching) -> Hierarchy:
     h = Hierarchy.__new__(Hierarchy)
     h.levels, h._no_switching, h.has_inequalities = levels, no_switching, False
     return h
+
+
+#: the structural attributes of stc.tasks (stc.tasks.structure) a graph bakes in
+STRUCTURAL = (
+    "form", "frame", "rows", "reference", "orientation", "drift_mode", "target_rates",
+    "activation", "switching",
+)  # fmt: skip
+
+
+def _frozen(value):
+    return value.copy() if isinstance(value, np.ndarray) else value
+
+
+def _same(value, baked) -> bool:
+    if isinstance(baked, np.ndarray) or isinstance(value, np.ndarray):
+        return np.array_equal(value, baked)
+    return value == baked
 
 
 def _relative(x: np.ndarray, ref: np.ndarray) -> float:
@@ -171,6 +188,12 @@ class CompiledStack:
         if any(part.phi is not None and part.act is None for part in self.parts):
             raise AssertionError("a task keeps phi without switching rows")  # see stacked()
         self._no_switching = None if switching else (_NO_ROWS,) * len(self.stack.levels)
+        # the structural attributes the graph baked in, per task (stc.tasks.structure)
+        self._structure = [
+            (t, {a: _frozen(getattr(t, a)) for a in STRUCTURAL if hasattr(type(t), a)})
+            for t in tasks
+        ]
+        self._version = structure.version()
         self._names = ["+".join(t.name for t in lv) for lv in self.stack.levels]
         # per level, its tasks' (name, rows); the levels' row offsets (StackedHierarchy)
         self._level_rows, i, offsets = [], 0, [0]
@@ -246,9 +269,26 @@ class CompiledStack:
         check = self.ticks % self.check_every == 0
         self.ticks += 1
         self.last_compiled = False  # until this tick's compiled rows answer
+        if structure.version() != self._version:  # a structural attribute was set somewhere
+            self._check_structure(m)
         for t in self._stateful:
             t.advance(m)
         return check
+
+    def _check_structure(self, m: Measurement) -> None:
+        """Compare this stack's tasks' structural attributes with the graph's; one that differs
+        makes the graph stale at once (module docstring), before its rows can answer."""
+        self._version = structure.version()
+        for t, baked in self._structure:
+            for a, value in baked.items():
+                if not _same(getattr(t, a), value) and not self.stale:
+                    self.stale = True
+                    self.failures += 1
+                    log.warning(
+                        "task %r: %s changed from %r to %r after its rows were compiled, at "
+                        "t=%.4f: the Python rows answer every tick",
+                        t.name, a, value, getattr(t, a), m.t,
+                    )  # fmt: skip
 
     def hierarchy(self, robot: Robot, m: Measurement) -> Hierarchy:
         """This tick's hierarchy, as ``stack.hierarchy(robot, m)`` (module docstring)."""
@@ -268,7 +308,10 @@ class CompiledStack:
         fused = getattr(resolver, "solve_fused", None)
         if fused is None or self._no_switching is None or self.stale:
             return resolver.solve(self.hierarchy(robot, m))
-        if self._begin(robot, m):  # a certificate tick: the Python rows are computed anyway
+        check = self._begin(robot, m)
+        if self.stale:  # found stale by _begin's structure check
+            return resolver.solve(self.python_rows(m))
+        if check:  # a certificate tick: the Python rows are computed anyway
             return resolver.solve(self._certify(self.compiled_rows(m), m))
         self._pack(m)
         sol = fused(self, np.empty(self._out.size))  # the buffer a StackedHierarchy would keep

@@ -47,6 +47,7 @@ from stc.hierarchy import Task
 from stc.measurement import Measurement
 from stc.robot import Robot
 from stc.smc import SWITCHING
+from stc.tasks.structure import Structural
 from stc.validate import plain
 
 #: the forms of a task's rows: the unknown is ``qdd`` or ``qd`` (module docstring)
@@ -68,7 +69,7 @@ class TaskBase(ABC):
     """
 
     order: int = 2
-    form: str = "acceleration"
+    form = Structural("acceleration")  # a compiled graph's constant (stc.tasks.structure)
 
     def __init__(self, name: str):
         if not isinstance(name, str) or not name:

@@ -65,6 +65,7 @@ from stc.tasks.geometry import (
     superellipse,
     superellipse_hessian,
 )
+from stc.tasks.structure import Structural
 from stc.tasks.velocity import next_sample_velocity_task, velocity_constraint_task
 from stc.validate import as_finite
 
@@ -94,6 +95,8 @@ class ForceTask(TaskBase):
     """
 
     order = 1
+    frame = Structural()  # what a compiled graph bakes in (stc.tasks.structure)
+    rows = Structural()
 
     def __init__(
         self, rows=H_ROWS_000, target=0.0, gain_law=None, Kc=0.15, frame="tool", name="force"

@@ -54,6 +54,7 @@ from stc.tasks.base import (
     velocity_drift_local,
 )
 from stc.tasks.pose import ORIENTATIONS, PoseDifference, rpy_about, rpy_drift
+from stc.tasks.structure import Structural
 from stc.validate import as_finite
 
 MASKS = {"position": (True,) * 3 + (False,) * 3, "orientation": (False,) * 3 + (True,) * 3}
@@ -126,6 +127,13 @@ class FrameTask(TaskBase):
     """
 
     order = 2
+    # what a compiled graph bakes in (stc.tasks.structure)
+    frame = Structural()
+    rows = Structural()
+    reference = Structural()
+    orientation = Structural()
+    drift_mode = Structural()
+    target_rates = Structural()
 
     def __init__(
         self,

@@ -50,6 +50,7 @@ from stc.tasks.base import (
     positive_number,
     required_gain,
 )
+from stc.tasks.structure import Structural
 from stc.tasks.velocity import next_sample_velocity_task, velocity_constraint_task
 
 
@@ -78,6 +79,8 @@ class JointLimitTask(TaskBase):
     """
 
     order = 1
+    activation = Structural()  # what a compiled graph bakes in (stc.tasks.structure)
+    switching = Structural()
 
     def __init__(
         self,
@@ -177,6 +180,8 @@ class JointSpeedLimitTask(TaskBase):
     """
 
     order = 1
+    activation = Structural()  # what a compiled graph bakes in (stc.tasks.structure)
+    switching = Structural()
 
     def __init__(
         self,
