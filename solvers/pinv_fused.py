@@ -22,7 +22,7 @@ from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
 
-from solvers import pinv_kernel
+import solvers.pinv_kernel as pinv_kernel
 from solvers.numba_deps import track
 from solvers.pinv_kernel import FASTMATH, pinv_recursion_into
 
