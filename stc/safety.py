@@ -13,6 +13,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from numba import njit
 
 from stc.errors import ConfigError, RunAborted
 from stc.measurement import Command, Measurement
@@ -106,35 +107,122 @@ class SafetyMonitor:
 
     # -- commands -----------------------------------------------------------------------------
     def limit(self, cmd: Command, m: Measurement) -> Command:
-        """Clip velocity and acceleration, brake before position limits, keep inside them."""
+        """Clip velocity and acceleration, brake before position limits, keep inside them.
+
+        One compiled call (:func:`_limit_kernel`), bitwise the numpy of :func:`limit_reference`
+        (tests/test_safety_kernel.py): ~30 us of numpy on 7-vectors every tick of a run."""
         n = self.robot.n
-        wanted = cmd.value if cmd.mode == "velocity" else (
-            cmd.qd_ff if cmd.qd_ff is not None else np.zeros(n)
-        )  # fmt: skip
-        qd = np.zeros(n) if self.braking else wanted.copy()
-        if self.braking:  # a stale sensor: bring the joints to rest within the limits
-            self.events["braked"] += 1
+        velocity = cmd.mode == "velocity"
+        wanted = cmd.value if velocity else (cmd.qd_ff if cmd.qd_ff is not None else np.zeros(n))
         prev = m.qd if self.qd_prev is None else self.qd_prev
-        dv = self.cfg.max_acceleration * self.Ts
-        if np.any(np.abs(qd - prev) > dv):
-            self.events["acceleration_limited"] += 1
-            qd = np.clip(qd, prev - dv, prev + dv)
-        if np.any(np.abs(qd) > self.v_max):
-            self.events["velocity_limited"] += 1
-        # the speed from which a joint still stops before its limit at max_acceleration
-        a = self.cfg.max_acceleration
-        v_up = np.minimum(self.v_max, np.sqrt(2.0 * a * np.maximum(self.hi - m.q, 0.0)))
-        v_dn = np.minimum(self.v_max, np.sqrt(2.0 * a * np.maximum(m.q - self.lo, 0.0)))
-        limited = np.clip(qd, -v_dn, v_up)
-        if np.any((limited != qd) & (np.abs(qd) <= self.v_max)):
-            self.events["braked"] += 1
-        qd = limited
+        qd, safe = np.empty(n), np.empty(n)
+        flags = _limit_kernel(
+            wanted, cmd.value, prev, m.q, self.v_max, self.lo, self.hi,
+            self.cfg.max_acceleration, self.Ts, self.braking, velocity, qd, safe,
+        )  # fmt: skip
+        for bit, event in enumerate(_LIMIT_EVENTS):
+            if flags >> bit & 1:
+                self.events[event] += 1
         self.qd_prev = qd
-        if cmd.mode == "velocity":
+        if velocity:
             return Command("velocity", qd)
-        # where the velocity was changed, the position target follows the limited velocity
-        target = np.where(qd != wanted, m.q + qd * self.Ts, cmd.value)
-        safe = np.clip(target, self.lo, self.hi)
-        if np.any(safe != target):
-            self.events["position_clipped"] += 1
         return Command("position", safe, qd)
+
+
+#: the events of :meth:`SafetyMonitor.limit`, by the bit the kernel sets
+_LIMIT_EVENTS = ("braked", "acceleration_limited", "velocity_limited", "braked",
+                 "position_clipped")  # fmt: skip
+
+
+# numpy's own choices between equal values (signed zeros), so that the kernel's bits are
+# numpy's: np.clip is min(max(x, lo), hi) with "a > b ? a : b" and "a < b ? a : b" (its
+# PyArray_MAX / PyArray_MIN), np.maximum / np.minimum keep the first of equal values
+@njit(cache=True, inline="always")
+def _clip(x, lo, hi):  # pragma: no cover - compiled
+    x = x if x > lo else lo
+    return x if x < hi else hi
+
+
+@njit(cache=True, inline="always")
+def _maximum(a, b):  # pragma: no cover - compiled
+    return a if a >= b else b
+
+
+@njit(cache=True, inline="always")
+def _minimum(a, b):  # pragma: no cover - compiled
+    return a if a <= b else b
+
+
+@njit(cache=True)
+def _limit_kernel(
+    wanted, value, prev, q, v_max, lo, hi, a, Ts, braking, velocity, qd, safe
+):  # pragma: no cover - compiled
+    """:func:`limit_reference` element by element (no fastmath: the same IEEE operations in the
+    same order, so the same bits); ``qd`` and ``safe`` are written, the events returned as bits
+    (:data:`_LIMIT_EVENTS`)."""
+    n = q.shape[0]
+    flags = 1 if braking else 0
+    dv = a * Ts
+    two_a = 2.0 * a
+    for i in range(n):
+        qd[i] = 0.0 if braking else wanted[i]
+    for i in range(n):
+        if abs(qd[i] - prev[i]) > dv:
+            flags |= 2
+    if flags & 2:
+        for i in range(n):
+            qd[i] = _clip(qd[i], prev[i] - dv, prev[i] + dv)
+    for i in range(n):
+        if abs(qd[i]) > v_max[i]:
+            flags |= 4
+    for i in range(n):
+        v_up = _minimum(v_max[i], np.sqrt(two_a * _maximum(hi[i] - q[i], 0.0)))
+        v_dn = _minimum(v_max[i], np.sqrt(two_a * _maximum(q[i] - lo[i], 0.0)))
+        limited = _clip(qd[i], -v_dn, v_up)
+        if limited != qd[i] and abs(qd[i]) <= v_max[i]:
+            flags |= 8
+        qd[i] = limited
+    if velocity:
+        return flags
+    for i in range(n):
+        target = q[i] + qd[i] * Ts if qd[i] != wanted[i] else value[i]
+        safe[i] = _clip(target, lo[i], hi[i])
+        if safe[i] != target:
+            flags |= 16
+    return flags
+
+
+def limit_reference(monitor: SafetyMonitor, cmd: Command, m: Measurement) -> Command:
+    """:meth:`SafetyMonitor.limit` in numpy, as it was written first: the kernel's reference."""
+    self = monitor
+    n = self.robot.n
+    wanted = cmd.value if cmd.mode == "velocity" else (
+        cmd.qd_ff if cmd.qd_ff is not None else np.zeros(n)
+    )  # fmt: skip
+    qd = np.zeros(n) if self.braking else wanted.copy()
+    if self.braking:  # a stale sensor: bring the joints to rest within the limits
+        self.events["braked"] += 1
+    prev = m.qd if self.qd_prev is None else self.qd_prev
+    dv = self.cfg.max_acceleration * self.Ts
+    if np.any(np.abs(qd - prev) > dv):
+        self.events["acceleration_limited"] += 1
+        qd = np.clip(qd, prev - dv, prev + dv)
+    if np.any(np.abs(qd) > self.v_max):
+        self.events["velocity_limited"] += 1
+    # the speed from which a joint still stops before its limit at max_acceleration
+    a = self.cfg.max_acceleration
+    v_up = np.minimum(self.v_max, np.sqrt(2.0 * a * np.maximum(self.hi - m.q, 0.0)))
+    v_dn = np.minimum(self.v_max, np.sqrt(2.0 * a * np.maximum(m.q - self.lo, 0.0)))
+    limited = np.clip(qd, -v_dn, v_up)
+    if np.any((limited != qd) & (np.abs(qd) <= self.v_max)):
+        self.events["braked"] += 1
+    qd = limited
+    self.qd_prev = qd
+    if cmd.mode == "velocity":
+        return Command("velocity", qd)
+    # where the velocity was changed, the position target follows the limited velocity
+    target = np.where(qd != wanted, m.q + qd * self.Ts, cmd.value)
+    safe = np.clip(target, self.lo, self.hi)
+    if np.any(safe != target):
+        self.events["position_clipped"] += 1
+    return Command("position", safe, qd)
