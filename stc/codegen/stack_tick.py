@@ -36,8 +36,14 @@ import casadi as ca
 import numpy as np
 
 from stc.codegen.compile import CompiledFunction, compile_library, generate_source
+from stc.codegen.stack_certificate import RTOL, changed, rows_disagreement, snapshot
 from stc.codegen.stack_rows import Kinematics, TaskRows, task_rows
-from stc.codegen.stacked_hierarchy import StackedHierarchy, unchecked_level, unchecked_task
+from stc.codegen.stacked_hierarchy import (
+    StackedHierarchy,
+    unchecked_hierarchy,
+    unchecked_level,
+    unchecked_task,
+)
 from stc.errors import InputValueError, ShapeError
 from stc.hierarchy import _NO_ROWS, Hierarchy, Level, Solution
 from stc.measurement import Measurement
@@ -46,9 +52,6 @@ from stc.tasks import ForceTask, Stack, structure
 from stc.tasks.base import TaskBase
 
 log = logging.getLogger(__name__)
-
-#: the certificate's tolerance: compiled and Python rows equal to this, relative
-RTOL = 1e-9
 
 
 def build_stack_function(stack: Stack, robot: Robot) -> tuple[ca.Function, list[TaskRows], int]:
@@ -75,58 +78,6 @@ def build_stack_function(stack: Stack, robot: Robot) -> tuple[ca.Function, list[
     fn = ca.Function(f"stc_stack_{key}", [q, qd, params], [out], ["q", "qd", "p"], ["out"],
                      {"cse": True})  # fmt: skip
     return fn, parts, A.size2()
-
-
-# The compiled rows' Hierarchy is built without its constructor's checks, as its Task and Level
-# objects are (stc.codegen.stacked_hierarchy). The compiled rows have no inequality rows
-# (switching='paper' rows are equalities).
-def _hierarchy(levels: list[Level], no_switching) -> Hierarchy:
-    h = Hierarchy.__new__(Hierarchy)
-    h.levels, h._no_switching, h.has_inequalities = levels, no_switching, False
-    return h
-
-
-#: the structural attributes of stc.tasks (stc.tasks.structure) a graph bakes in
-STRUCTURAL = (
-    "form", "frame", "rows", "reference", "orientation", "drift_mode", "target_rates",
-    "activation", "switching",
-)  # fmt: skip
-
-
-def _frozen(value):
-    return value.copy() if isinstance(value, np.ndarray) else value
-
-
-def _same(value, baked) -> bool:
-    if isinstance(baked, np.ndarray) or isinstance(value, np.ndarray):
-        return np.array_equal(value, baked)
-    return value == baked
-
-
-def _relative(x: np.ndarray, ref: np.ndarray) -> float:
-    if x.shape != ref.shape:
-        return np.inf
-    scale = max(1.0, float(np.max(np.abs(ref), initial=0.0)))
-    return float(np.max(np.abs(x - ref), initial=0.0)) / scale
-
-
-def rows_disagreement(h: Hierarchy, ref: Hierarchy) -> float:
-    """The largest relative difference of any task's ``A`` or ``b`` (module docstring); ``inf``
-    where a shape or an activation differs."""
-    worst = 0.0
-    if len(h.levels) != len(ref.levels):
-        return np.inf
-    for lv, lr in zip(h.levels, ref.levels, strict=True):
-        if len(lv.tasks) != len(lr.tasks):
-            return np.inf
-        for t, r in zip(lv.tasks, lr.tasks, strict=True):
-            if (t.switching is None) != (r.switching is None):
-                return np.inf
-            if t.switching is not None and r.switching is not None:
-                if not np.array_equal(t.switching, r.switching):
-                    return np.inf
-            worst = max(worst, _relative(t.A, r.A), _relative(t.b, r.b))
-    return worst
 
 
 class CompiledStack:
@@ -189,10 +140,7 @@ class CompiledStack:
             raise AssertionError("a task keeps phi without switching rows")  # see stacked()
         self._no_switching = None if switching else (_NO_ROWS,) * len(self.stack.levels)
         # the structural attributes the graph baked in, per task (stc.tasks.structure)
-        self._structure = [
-            (t, {a: _frozen(getattr(t, a)) for a in STRUCTURAL if hasattr(type(t), a)})
-            for t in tasks
-        ]
+        self._structure = [(t, snapshot(t)) for t in tasks]
         self._version = structure.version()
         self._names = ["+".join(t.name for t in lv) for lv in self.stack.levels]
         # per level, its tasks' (name, rows); the levels' row offsets (StackedHierarchy)
@@ -240,7 +188,7 @@ class CompiledStack:
         for lv, name in zip(self.stack.levels, self._names, strict=True):
             levels.append(unchecked_level(tasks[i : i + len(lv)], name))
             i += len(lv)
-        return _hierarchy(levels, self._no_switching)
+        return unchecked_hierarchy(levels, self._no_switching)
 
     def python_rows(self, m: Measurement) -> Hierarchy:
         """The Python rows, as ``Stack.hierarchy``, except that the stateful tasks, advanced
@@ -280,14 +228,14 @@ class CompiledStack:
         makes the graph stale at once (module docstring), before its rows can answer."""
         self._version = structure.version()
         for t, baked in self._structure:
-            for a, value in baked.items():
-                if not _same(getattr(t, a), value) and not self.stale:
+            for a, value, now in changed(t, baked):
+                if not self.stale:
                     self.stale = True
                     self.failures += 1
                     log.warning(
                         "task %r: %s changed from %r to %r after its rows were compiled, at "
                         "t=%.4f: the Python rows answer every tick",
-                        t.name, a, value, getattr(t, a), m.t,
+                        t.name, a, value, now, m.t,
                     )  # fmt: skip
 
     def hierarchy(self, robot: Robot, m: Measurement) -> Hierarchy:

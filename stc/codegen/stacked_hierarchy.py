@@ -16,9 +16,9 @@ import numpy as np
 from stc.hierarchy import Hierarchy, Level, Task
 
 
-# The Task and Level objects are built without their constructors' checks, as the compiled
-# rows' always were: the shapes are fixed by the graph (checked when it is built, and by every
-# certificate), the rows' finiteness is checked at every call.
+# The Task, Level and Hierarchy objects are built without their constructors' checks, as the
+# compiled rows' always were: the shapes are fixed by the graph (checked when it is built, and by
+# every certificate), the rows' finiteness is checked at every call.
 def unchecked_task(A: np.ndarray, b: np.ndarray, name: str, switching) -> Task:
     t = Task.__new__(Task)
     t.A, t.b, t.name, t.switching, t.inequality = A, b, name, switching, False
@@ -29,6 +29,13 @@ def unchecked_level(tasks: list[Task], name: str) -> Level:
     lv = Level.__new__(Level)
     lv.tasks, lv.name, lv.has_inequalities = tasks, name, False
     return lv
+
+
+def unchecked_hierarchy(levels: list[Level], no_switching) -> Hierarchy:
+    """The compiled rows have no inequality rows (switching='paper' rows are equalities)."""
+    h = Hierarchy.__new__(Hierarchy)
+    h.levels, h._no_switching, h.has_inequalities = levels, no_switching, False
+    return h
 
 
 class StackedHierarchy(Hierarchy):
