@@ -17,7 +17,6 @@ its Python rows).
 
 from __future__ import annotations
 
-import numpy as np
 from llvmlite import ir
 from numba import njit, types
 from numba.extending import intrinsic
@@ -70,8 +69,3 @@ def rows_then_pinv(
 
 # the kernel compiles pinv_kernel's functions into itself: recompile when that file changes
 track((rows_then_pinv,), pinv_kernel)
-
-
-def stacked_views(out: np.ndarray, rows: int, cols: int) -> tuple[np.ndarray, np.ndarray]:
-    """``(A, b)`` of a filled output buffer, as the kernel read them."""
-    return out[: rows * cols].reshape(rows, cols), out[rows * cols : rows * cols + rows]

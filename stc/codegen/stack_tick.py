@@ -169,10 +169,9 @@ class CompiledStack:
         """The compiled rows for the tasks' current state (no state update); ``None`` if a row
         is not finite."""
         self._pack(m)
-        self.compiled.call(self._plan)
-        if not math.isfinite(self._out[-1]):
+        out = np.empty(self._out.size)  # the tick's own: the recorder keeps hierarchies
+        if not self.fill(out):
             return None
-        out = self._out.copy()  # one copy: the recorder keeps hierarchies
         if self._no_switching is not None:  # no switching rows: the buffer is the stacked rows
             return self.stacked(out)
         na, nb, nc, nd = self._cuts
@@ -254,10 +253,10 @@ class CompiledStack:
         (pinv) and a stack without switching rows, the rows and the solve in one compiled call
         on ticks that are not certified (solvers/pinv_fused.py; the same answer to rounding)."""
         fused = getattr(resolver, "solve_fused", None)
-        if fused is None or self._no_switching is None or self.stale:
+        if fused is None or self._no_switching is None:
             return resolver.solve(self.hierarchy(robot, m))
         check = self._begin(robot, m)
-        if self.stale:  # found stale by _begin's structure check
+        if self.stale:  # a failed certificate or a structural change: not trusted until reset
             return resolver.solve(self.python_rows(m))
         if check:  # a certificate tick: the Python rows are computed anyway
             return resolver.solve(self._certify(self.compiled_rows(m), m))
