@@ -301,10 +301,10 @@ class PhysicsReplay:
         r = self.runner
         t0 = time.perf_counter()
         mujoco.mj_step(r.model, self.copy, nstep=r.nstep)
-        t1 = time.perf_counter()
-        self.seconds += t1 - t0
+        dt = time.perf_counter() - t0
+        self.seconds += dt
         self.steps += r.nstep
-        self.overhead_s += time.perf_counter() - t0
+        self.overhead_s += dt
 
     @property
     def factor(self) -> float:

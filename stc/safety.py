@@ -109,8 +109,8 @@ class SafetyMonitor:
     def limit(self, cmd: Command, m: Measurement) -> Command:
         """Clip velocity and acceleration, brake before position limits, keep inside them.
 
-        One compiled call (:func:`_limit_kernel`), bitwise the numpy of :func:`limit_reference`
-        (tests/test_safety_kernel.py): ~30 us of numpy on 7-vectors every tick of a run."""
+        One compiled call (:func:`_limit_kernel`), bitwise the numpy it replaced (kept as the
+        reference of tests/test_safety_kernel.py): ~30 us of numpy on 7-vectors every tick."""
         n = self.robot.n
         velocity = cmd.mode == "velocity"
         wanted = cmd.value if velocity else (cmd.qd_ff if cmd.qd_ff is not None else np.zeros(n))
@@ -157,9 +157,9 @@ def _minimum(a, b):  # pragma: no cover - compiled
 def _limit_kernel(
     wanted, value, prev, q, v_max, lo, hi, a, Ts, braking, velocity, qd, safe
 ):  # pragma: no cover - compiled
-    """:func:`limit_reference` element by element (no fastmath: the same IEEE operations in the
-    same order, so the same bits); ``qd`` and ``safe`` are written, the events returned as bits
-    (:data:`_LIMIT_EVENTS`)."""
+    """The numpy reference (tests/test_safety_kernel.py) element by element (no fastmath: the
+    same IEEE operations in the same order, so the same bits); ``qd`` and ``safe`` are written,
+    the events returned as bits (:data:`_LIMIT_EVENTS`)."""
     n = q.shape[0]
     flags = 1 if braking else 0
     dv = a * Ts
@@ -190,39 +190,3 @@ def _limit_kernel(
         if safe[i] != target:
             flags |= 16
     return flags
-
-
-def limit_reference(monitor: SafetyMonitor, cmd: Command, m: Measurement) -> Command:
-    """:meth:`SafetyMonitor.limit` in numpy, as it was written first: the kernel's reference."""
-    self = monitor
-    n = self.robot.n
-    wanted = cmd.value if cmd.mode == "velocity" else (
-        cmd.qd_ff if cmd.qd_ff is not None else np.zeros(n)
-    )  # fmt: skip
-    qd = np.zeros(n) if self.braking else wanted.copy()
-    if self.braking:  # a stale sensor: bring the joints to rest within the limits
-        self.events["braked"] += 1
-    prev = m.qd if self.qd_prev is None else self.qd_prev
-    dv = self.cfg.max_acceleration * self.Ts
-    if np.any(np.abs(qd - prev) > dv):
-        self.events["acceleration_limited"] += 1
-        qd = np.clip(qd, prev - dv, prev + dv)
-    if np.any(np.abs(qd) > self.v_max):
-        self.events["velocity_limited"] += 1
-    # the speed from which a joint still stops before its limit at max_acceleration
-    a = self.cfg.max_acceleration
-    v_up = np.minimum(self.v_max, np.sqrt(2.0 * a * np.maximum(self.hi - m.q, 0.0)))
-    v_dn = np.minimum(self.v_max, np.sqrt(2.0 * a * np.maximum(m.q - self.lo, 0.0)))
-    limited = np.clip(qd, -v_dn, v_up)
-    if np.any((limited != qd) & (np.abs(qd) <= self.v_max)):
-        self.events["braked"] += 1
-    qd = limited
-    self.qd_prev = qd
-    if cmd.mode == "velocity":
-        return Command("velocity", qd)
-    # where the velocity was changed, the position target follows the limited velocity
-    target = np.where(qd != wanted, m.q + qd * self.Ts, cmd.value)
-    safe = np.clip(target, self.lo, self.hi)
-    if np.any(safe != target):
-        self.events["position_clipped"] += 1
-    return Command("position", safe, qd)

@@ -8,7 +8,7 @@ import pytest
 
 from stc.measurement import Command, Measurement
 from stc.robots import get_robot
-from stc.safety import SafetyConfig, SafetyMonitor, limit_reference
+from stc.safety import SafetyConfig, SafetyMonitor
 
 
 def _bits(a: np.ndarray) -> bytes:
@@ -34,6 +34,42 @@ def _cases(robot, rng, count):
         if pick == 4:
             value = qd.copy()  # no step at all
         yield Measurement(0.02 * (k + 1), q, qd), value
+
+
+def limit_reference(monitor: SafetyMonitor, cmd: Command, m: Measurement) -> Command:
+    """:meth:`SafetyMonitor.limit` in numpy, as it was written first: the kernel's reference."""
+    self = monitor
+    n = self.robot.n
+    wanted = cmd.value if cmd.mode == "velocity" else (
+        cmd.qd_ff if cmd.qd_ff is not None else np.zeros(n)
+    )  # fmt: skip
+    qd = np.zeros(n) if self.braking else wanted.copy()
+    if self.braking:  # a stale sensor: bring the joints to rest within the limits
+        self.events["braked"] += 1
+    prev = m.qd if self.qd_prev is None else self.qd_prev
+    dv = self.cfg.max_acceleration * self.Ts
+    if np.any(np.abs(qd - prev) > dv):
+        self.events["acceleration_limited"] += 1
+        qd = np.clip(qd, prev - dv, prev + dv)
+    if np.any(np.abs(qd) > self.v_max):
+        self.events["velocity_limited"] += 1
+    # the speed from which a joint still stops before its limit at max_acceleration
+    a = self.cfg.max_acceleration
+    v_up = np.minimum(self.v_max, np.sqrt(2.0 * a * np.maximum(self.hi - m.q, 0.0)))
+    v_dn = np.minimum(self.v_max, np.sqrt(2.0 * a * np.maximum(m.q - self.lo, 0.0)))
+    limited = np.clip(qd, -v_dn, v_up)
+    if np.any((limited != qd) & (np.abs(qd) <= self.v_max)):
+        self.events["braked"] += 1
+    qd = limited
+    self.qd_prev = qd
+    if cmd.mode == "velocity":
+        return Command("velocity", qd)
+    # where the velocity was changed, the position target follows the limited velocity
+    target = np.where(qd != wanted, m.q + qd * self.Ts, cmd.value)
+    safe = np.clip(target, self.lo, self.hi)
+    if np.any(safe != target):
+        self.events["position_clipped"] += 1
+    return Command("position", safe, qd)
 
 
 @pytest.mark.parametrize("mode", ["velocity", "position"])
