@@ -11,20 +11,16 @@ from __future__ import annotations
 import numpy as np
 
 from stc.hierarchy import Hierarchy
+from stc.tasks.structure import structural_names
 
 #: the certificate's tolerance: compiled and Python rows equal to this, relative
 RTOL = 1e-9
 
-#: the structural attributes of stc.tasks (stc.tasks.structure) a graph bakes in
-STRUCTURAL = (
-    "form", "frame", "rows", "reference", "orientation", "drift_mode", "target_rates",
-    "activation", "switching",
-)  # fmt: skip
-
 
 def snapshot(task) -> dict:
-    """The task's structural attributes (copies of arrays), as the graph baked them in."""
-    return {a: _frozen(getattr(task, a)) for a in STRUCTURAL if hasattr(type(task), a)}
+    """The task's structural attributes (stc.tasks.structure; copies of arrays), as the graph
+    baked them in."""
+    return {a: _frozen(getattr(task, a)) for a in structural_names(type(task))}
 
 
 def changed(task, baked: dict) -> list[tuple[str, object, object]]:

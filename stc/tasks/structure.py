@@ -23,6 +23,12 @@ def version() -> int:
     return _version
 
 
+def structural_names(cls: type) -> tuple[str, ...]:
+    """The attributes of ``cls`` (and its bases) declared :class:`Structural`."""
+    found = {n for k in cls.__mro__ for n, v in vars(k).items() if isinstance(v, Structural)}
+    return tuple(sorted(found))
+
+
 class Structural:
     """A data descriptor for a structural task attribute (module docstring)."""
 
