@@ -16,7 +16,7 @@ class BackwardDifference:
         if not (math.isfinite(Ts) and Ts > 0):
             raise ConfigError("Ts", f"must be > 0, got {Ts!r}")
         self.Ts = float(Ts)
-        self.prev = None
+        self.prev: np.ndarray | None = None
 
     def reset(self) -> None:
         self.prev = None

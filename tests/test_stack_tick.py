@@ -201,7 +201,7 @@ def test_an_array_changed_in_place_is_left_to_the_certificate(tmp_path):
 @pytest.mark.parametrize(
     "make, option",
     [
-        (lambda: FrameTask("tool", kp=5.0, kd=3.0, drift="backward", Ts=0.02), "drift"),
+        (lambda: FrameTask("tool", kp=5.0, kd=3.0, drift="switching", u_plus=1.0), "drift"),
         (lambda: FrameTask("tool", kp=5.0, kd=3.0, orientation="rpy", Ts=0.02), "orientation"),
         (lambda: FrameTask("tool", kp=5.0, kd=3.0, target_rates="backward", Ts=0.02),
          "target_rates"),
@@ -214,6 +214,56 @@ def test_options_the_graph_does_not_mirror_are_refused(make, option, tmp_path):
     robot = get_robot("panda")
     with pytest.raises(NotCompilable, match=option):
         CompiledStack(Stack([[make()], [PostureTask(1.0, 2.0)]]), robot, cache_dir=tmp_path)
+
+
+def _backward_stack():
+    """001's stack: position and orientation with the backward-difference drift, posture."""
+    kw = {"drift": "backward", "Ts": 0.02}
+    return Stack(
+        [
+            [FrameTask("tool", 30.0, 11.0, "position", name="tip", **kw)],
+            [FrameTask("tool", 30.0, 11.0, "orientation", name="ori", **kw)],
+            [PostureTask(1.0, 2.0)],
+        ]
+    )
+
+
+def _path(robot, count):
+    """Neighbouring states 20 ms apart, as a loop gives them (the drift differences them)."""
+    q0 = robot.random_configuration(np.random.default_rng(4), margin=0.3)
+    qd = np.linspace(-0.4, 0.4, robot.n)
+    return [Measurement(0.02 * k, q0 + 0.02 * k * qd, qd * (1 + 0.01 * k)) for k in range(count)]
+
+
+@pytest.mark.parametrize("check_every", [1, 3, 10**6])
+def test_backward_drift_carries_the_jacobian_from_tick_to_tick(robot, check_every, tmp_path):
+    """000 pseudo-code line 6 compiled: the rows of every tick equal the Python rows of a twin
+    stack, whichever ticks the Python rows answer (they advance the difference themselves) and
+    whichever the compiled rows answer (the graph's J is stored back); the first tick has no
+    previous J (zero drift), and a reset clears it again."""
+    from solvers import make_resolver
+
+    stack, twin = _backward_stack(), _backward_stack()
+    pinv = make_resolver("pinv")
+    cs = CompiledStack(stack, robot, check_every=check_every, cache_dir=tmp_path)
+    path = _path(robot, 8)
+    for run in range(2):  # the second after a reset
+        stack.reset(), twin.reset(), cs.reset()
+        for k, m in enumerate(path):
+            for t, u in zip(stack.tasks[:2], twin.tasks[:2], strict=True):
+                T = robot.frame_pose(path[-1 - k].q, "tool")
+                t.set_target(T, np.full(6, 0.1 * k)), u.set_target(T, np.full(6, 0.1 * k))
+            ref = twin.hierarchy(robot, m)
+            if k % 2:  # the rows and the fused solve take turns
+                sol = cs.solve(pinv, robot, m)
+                np.testing.assert_allclose(sol.x, pinv.solve(ref).x, rtol=1e-8, atol=1e-10)
+            else:
+                assert rows_disagreement(cs.hierarchy(robot, m), ref) <= RTOL, (run, k)
+            assert cs.failures == 0
+            assert cs.last_compiled
+            np.testing.assert_allclose(stack.tasks[0].d_J.prev, twin.tasks[0].d_J.prev,
+                                       rtol=0, atol=1e-12)  # fmt: skip
+    assert cs.checks == 2 * sum(1 for k in range(8) if k % check_every == 0)
 
 
 def test_an_unknown_task_is_a_typed_error_naming_it(tmp_path):

@@ -8,7 +8,10 @@ stateful task, the values its state update produced this tick. It returns a :cla
   equality rows) as SX of ``q, qd, p``; ``phi`` the value a switching task keeps in ``task.phi``;
 - ``pack(task, robot, m, out)``: writes the task's parameters of this tick into ``out``, the
   task's slice of ``p`` (targets change every tick, so they are inputs, not constants);
-- ``unpack(task, phi)``: stores ``phi`` back in the task, as its ``compute`` would.
+- ``unpack(task, phi)``: stores ``phi`` back in the task, as its ``compute`` would;
+- ``keep`` and ``store(task, values)``: the memory a task carries to the next tick (the
+  Jacobian of a backward-difference drift), an output of the graph that ``store`` writes back
+  where the task's ``compute`` keeps it, only on a tick whose compiled rows answer.
 
 What the graph takes as constants is what decides the rows' shape: the task type, its frame,
 mask, reference, form and activation, and the robot's limits (which rows are finite). A task the
@@ -44,6 +47,8 @@ class TaskRows:
     p: ca.SX
     pack: Pack
     unpack: Callable[[TaskBase, np.ndarray], None] | None = None
+    keep: ca.SX | None = None
+    store: Callable[[TaskBase, np.ndarray], None] | None = None
 
 
 class Kinematics:
@@ -86,30 +91,39 @@ def log3_sx(R: ca.SX) -> ca.SX:
     return ca.if_else(theta > np.pi - 1e-2, near_pi, regular)
 
 
-def _refuse_options(task: TaskBase, given: dict, compiled: dict) -> None:
-    """NotCompilable unless every option the compiler reads as fixed has the value it mirrors:
+def _refuse_options(task: TaskBase, given: dict, compiled: dict[str, tuple]) -> None:
+    """NotCompilable unless every option the compiler reads as fixed has a value it mirrors:
     a graph of other rows than the task's would answer on every tick between certificates."""
     for key, value in given.items():
-        if value != compiled[key]:
+        if value not in compiled[key]:
+            took = " or ".join(repr(v) for v in compiled[key])
             raise NotCompilable(
                 task.name,
                 type(task).__name__,
-                f"the compiled rows take {key}={compiled[key]!r}, the task has {value!r}",
+                f"the compiled rows take {key}={took}, the task has {value!r}",
             )
 
 
 def frame_rows(task: FrameTask, kin: Kinematics) -> TaskRows:
     """:meth:`FrameTask.compute` (000 eq. (29)-(30)) and :meth:`FrameTask.velocity_rows` (003
-    eq. (3), (18)); ``p = [T_ref(16, row-major), v_ref(6), a_ref(6), kp(6), kd(6)]``. The log
-    orientation error, the exact drift and given target rates only."""
+    eq. (3), (18)); ``p = [T_ref(16, row-major), v_ref(6), a_ref(6), kp(6), kd(6)]``, and for
+    the backward drift ``[J_prev(6 n, row-major), first, Ts]`` (the difference's own), which
+    keeps ``J`` for the next tick. The log orientation error, the exact or backward drift and
+    given target rates only."""
     _refuse_options(
         task,
         {"orientation": task.orientation, "drift": task.drift_mode,
          "target_rates": task.target_rates},
-        {"orientation": "log", "drift": "exact", "target_rates": "given"},
+        {"orientation": ("log",), "drift": ("exact", "backward"), "target_rates": ("given",)},
     )  # fmt: skip
-    p = ca.SX.sym(f"p_{task.name}", 40)
+    n = kin.robot.n
+    backward = task.drift_mode == "backward"
+    p = ca.SX.sym(f"p_{task.name}", 40 + (6 * n + 2 if backward else 0))
     T, Jw, Jl, drift = kin.frame(task.frame)
+    if backward:  # 000 pseudo-code line 6: Jdot = (J - J_prev) / Ts, 0 at the first sample
+        J_prev = ca.reshape(p[40 : 40 + 6 * n], n, 6).T  # stored row-major
+        Jdot = ca.if_else(p[40 + 6 * n] > 0.5, ca.SX.zeros(6, n), (Jw - J_prev) / p[41 + 6 * n])
+        drift = ca.mtimes(Jdot, kin.qd)
     R = T[:3, :3]
     T_ref = ca.reshape(p[0:16], 4, 4).T
     e = ca.vertcat(T_ref[:3, 3] - T[:3, 3], log3_sx(ca.mtimes(T_ref[:3, :3], R.T)))
@@ -132,8 +146,22 @@ def frame_rows(task: FrameTask, kin: Kinematics) -> TaskRows:
         out[0:16] = t.target.reshape(16)  # row-major, as the graph reads it
         out[16:22], out[22:28] = t.v_ref, t.a_ref
         out[28:34], out[34:40] = t.kp, t.kd  # a scalar gain broadcasts
+        if backward:
+            assert t.d_J is not None
+            prev = t.d_J.prev
+            out[40 : 40 + 6 * n] = 0.0 if prev is None else prev.reshape(6 * n)
+            out[40 + 6 * n] = 1.0 if prev is None else 0.0
+            out[41 + 6 * n] = t.d_J.Ts
 
-    return TaskRows(A[rows, :], b[rows], None, None, p, pack)
+    if not backward:
+        return TaskRows(A[rows, :], b[rows], None, None, p, pack)
+
+    def store(t: TaskBase, values: np.ndarray) -> None:  # what d_J.update(J) keeps
+        assert isinstance(t, FrameTask) and t.d_J is not None
+        t.d_J.prev = values.reshape(6, n).copy()
+
+    keep = ca.reshape(Jw.T, 6 * n, 1)  # J row-major
+    return TaskRows(A[rows, :], b[rows], None, None, p, pack, keep=keep, store=store)
 
 
 def posture_rows(task: PostureTask, kin: Kinematics) -> TaskRows:
@@ -162,7 +190,7 @@ def joint_limit_rows(task: JointLimitTask, kin: Kinematics) -> TaskRows:
     """003 eq. (25) on the limits: ``phi = [q - (q_max - margin) + K qd; (q_min + margin) - q -
     K qd]``, rows ``[K I; -K I] qdd = -u+`` while ``phi > 0`` (002 eq. (17)); in velocity form
     ``A qd <= -sigma``. ``p = [margin(n), K, u+]``; a joint without a limit has no active row."""
-    _refuse_options(task, {"switching": task.switching}, {"switching": "paper"})  # 002 eq. (9)
+    _refuse_options(task, {"switching": task.switching}, {"switching": ("paper",)})  # 002 (9)
     robot, n, q, qd = kin.robot, kin.robot.n, kin.q, kin.qd
     p = ca.SX.sym(f"p_{task.name}", n + 2)
     margin, K, gain = p[:n], p[n], p[n + 1]
@@ -193,7 +221,7 @@ def joint_speed_limit_rows(task: JointSpeedLimitTask, kin: Kinematics) -> TaskRo
     """003 eq. (12) per joint: ``phi = |qd| - qd_max``, rows ``diag(sign qd) qdd = -u+`` while
     ``phi > 0`` (002 eq. (17)); velocity form ``[I; -I] qd <= [qd_max; qd_max]``.
     ``p = [qd_max(n), u+]``."""
-    _refuse_options(task, {"switching": task.switching}, {"switching": "paper"})  # 002 eq. (9)
+    _refuse_options(task, {"switching": task.switching}, {"switching": ("paper",)})  # 002 (9)
     n, qd = kin.robot.n, kin.qd
     p = ca.SX.sym(f"p_{task.name}", n + 1)
     lim, gain = p[:n], p[n]

@@ -4,14 +4,17 @@
 (:mod:`stc.codegen.stack_rows`, one compiler per task type, the kinematics of each frame built
 once from the CasADi twin :mod:`stc.robot_symbolic`)::
 
-    stc_stack_<key>(q, qd, p) -> (A, b, act, phi)
+    stc_stack_<key>(q, qd, p) -> (A, b, act, phi, keep, sum)
 
 ``A`` holds the rows of all levels, row-major; ``b`` their right-hand sides; ``act`` the switching
 activation of every row (``phi > 0`` and the sign terms are computed in the graph); ``phi`` what
-the switching tasks keep. ``p`` is every task's parameters of the tick (targets, gains; the
-force rows' ``phi`` and ``g``, which the tasks' own Python state update gives), packed at every
-call, so one library serves every target. It is generated as C, compiled once into the compile
-cache (:mod:`stc.codegen.compile`) and called through ctypes.
+the switching tasks keep; ``keep`` what a task carries to the next tick (the Jacobian of a
+backward-difference drift), stored back in the task only on a tick whose compiled rows answer
+(on a certified tick the Python rows have advanced the task already); ``sum`` the sum of ``A``
+and ``b``, not finite if a row is not. ``p`` is every task's parameters of the tick (targets,
+gains; the force rows' ``phi`` and ``g``, which the tasks' own Python state update gives),
+packed at every call, so one library serves every target. It is generated as C, compiled once
+into the compile cache (:mod:`stc.codegen.compile`) and called through ctypes.
 
 :meth:`CompiledStack.hierarchy` is the drop-in of ``Stack.hierarchy``. Its certificate: where
 ``check`` (every ``check_every``-th tick, the first after a reset included) the Python rows are
@@ -70,11 +73,15 @@ def build_stack_function(stack: Stack, robot: Robot) -> tuple[ca.Function, list[
     act = ca.vertcat(*[p.act if p.act is not None else ca.DM.ones(p.b.numel()) for p in parts])
     phis = [p.phi for p in parts if p.phi is not None]
     phi = ca.vertcat(*phis) if phis else ca.SX.zeros(1)
+    keeps = [p.keep for p in parts if p.keep is not None]
+    keep = ca.vertcat(*keeps) if keeps else ca.SX.zeros(0, 1)
     params = ca.vertcat(*[p.p for p in parts])
     key = hashlib.sha256(repr((robot.name, robot.n, repr(stack))).encode()).hexdigest()[:10]
     A_flat = ca.densify(ca.reshape(A.T, -1, 1))  # A.T column-major: A row-major
     total = ca.sum1(A_flat) + ca.sum1(ca.densify(b))  # NaN or inf if any row is not finite
-    out = ca.vertcat(A_flat, ca.densify(b), ca.densify(act), ca.densify(phi), total)
+    out = ca.vertcat(
+        A_flat, ca.densify(b), ca.densify(act), ca.densify(phi), ca.densify(keep), total
+    )
     fn = ca.Function(f"stc_stack_{key}", [q, qd, params], [out], ["q", "qd", "p"], ["out"],
                      {"cse": True})  # fmt: skip
     return fn, parts, A.size2()
@@ -105,6 +112,7 @@ class CompiledStack:
         self.compiled = CompiledFunction(self.library, fn)
         self._q, self._qd, self._p = (np.zeros(fn.nnz_in(i)) for i in range(3))
         self._out = np.zeros(fn.nnz_out(0))
+        self._last_out = self._out  # compiled_rows' last buffer (hierarchy() stores from it)
         self._plan = self.compiled.plan([self._q, self._qd, self._p], [self._out])
         # solve_fused's view of the same call: the addresses, and a result-pointer array of its own
         self.call, self.res_ptrs = self.compiled.addresses(self._plan)
@@ -118,18 +126,29 @@ class CompiledStack:
         """Slices of ``p``, of the rows and of ``phi`` per task; the levels' structure."""
         tasks = self.stack.tasks
         self._tasks: list[tuple[TaskBase, TaskRows, slice, slice, slice | None]] = []
-        p0 = r0 = f0 = 0
+        p0 = r0 = f0 = k0 = 0
+        keeps: list[tuple[TaskBase, TaskRows, slice]] = []
         for t, part in zip(tasks, self.parts, strict=True):
             k, m = part.p.numel(), part.b.numel()
             fs = None
             if part.phi is not None:
                 fs = slice(f0, f0 + part.phi.numel())
                 f0 += part.phi.numel()
+            if part.keep is not None:
+                keeps.append((t, part, slice(k0, k0 + part.keep.numel())))
+                k0 += part.keep.numel()
             self._tasks.append((t, part, slice(p0, p0 + k), slice(r0, r0 + m), fs))
             p0, r0 = p0 + k, r0 + m
         self.rows, self.columns = r0, self._columns
         na = r0 * self.columns
-        self._cuts = (na, na + r0, na + 2 * r0, na + 2 * r0 + max(f0, 1))  # A | b | act | phi | sum
+        nd = na + 2 * r0 + max(f0, 1)
+        self._cuts = (na, na + r0, na + 2 * r0, nd, nd + k0)  # A | b | act | phi | keep | sum
+        # (store, task, its slice of the buffer): the memory the tasks carry to the next tick
+        self._keeps = [
+            (part.store, t, slice(nd + ks.start, nd + ks.stop))
+            for t, part, ks in keeps
+            if part.store is not None
+        ]
         self._stateful = [t for t in tasks if isinstance(t, ForceTask)]
         self._views = [self._p[ps] for _, _, ps, _, _ in self._tasks]  # bound once
         self._packers = [
@@ -170,11 +189,12 @@ class CompiledStack:
         is not finite."""
         self._pack(m)
         out = np.empty(self._out.size)  # the tick's own: the recorder keeps hierarchies
+        self._last_out = out  # what hierarchy() stores the tasks' memory from
         if not self.fill(out):
             return None
         if self._no_switching is not None:  # no switching rows: the buffer is the stacked rows
             return self.stacked(out)
-        na, nb, nc, nd = self._cuts
+        na, nb, nc, nd = self._cuts[:4]
         A = out[:na].reshape(self.rows, self.columns)
         b, act, phi = out[na:nb], out[nb:nc], out[nc:nd]
         tasks = []
@@ -245,6 +265,7 @@ class CompiledStack:
         h = self.compiled_rows(m)
         if h is not None and not check:
             self.last_compiled = True
+            self._store(self._last_out)
             return h
         return self._certify(h, m)
 
@@ -261,11 +282,18 @@ class CompiledStack:
         if check:  # a certificate tick: the Python rows are computed anyway
             return resolver.solve(self._certify(self.compiled_rows(m), m))
         self._pack(m)
-        sol = fused(self, np.empty(self._out.size))  # the buffer a StackedHierarchy would keep
+        out = np.empty(self._out.size)  # the buffer a StackedHierarchy would keep
+        sol = fused(self, out)
         if sol is None:  # a row is not finite: the Python rows answer
             return resolver.solve(self._certify(None, m))
         self.last_compiled = True
+        self._store(out)
         return sol
+
+    def _store(self, out: np.ndarray) -> None:
+        """The memory the tasks carry to the next tick, from the tick's buffer (``keep``)."""
+        for store, t, ks in self._keeps:
+            store(t, out[ks])
 
     # -- what solve_fused reads (solvers/pinv_fused.py) ------------------------------------
     @property
