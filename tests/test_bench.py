@@ -23,7 +23,9 @@ def test_quick_bench_writes_the_schema(tmp_path):
     assert all(c["median_us"] > 0 for c in data["cases"])
     assert data["machine"]["versions"]["numpy"]
     assert (tmp_path / "bench.png").stat().st_size > 0
-    assert len(data["targets"]) == 23
+    # 23, and one per paper whose controller compiles its stack's rows (001's belt grinding)
+    compiled_ticks = [c for c in data["cases"] if c.get("rows") == "compiled"]
+    assert len(data["targets"]) == 23 + len(compiled_ticks)
     # the figures the targets read, measured by the quick run too: every target judged
     unmeasured = {t["target"] for t in data["targets"] if not isinstance(t["met"], bool)}
     compiler = shutil.which(os.environ.get("CC", "cc").split()[0])
@@ -41,6 +43,10 @@ def test_quick_bench_writes_the_schema(tmp_path):
     for paper in ("000", "001", "002", "003"):
         c = pinv_ticks[f"tick_{paper}"]
         assert math.isfinite(c["tick_over_solve"]) and c["median_us"] > 0, paper
+    if compiler:
+        assert [c["name"] for c in compiled_ticks] == ["tick_001"]
+        assert compiled_ticks[0]["resolver"] == "pinv compiled"
+        assert 0 < compiled_ticks[0]["median_us"] < math.inf
     stack = data["stack"]
     if "not_measured" in stack:  # no C compiler for the compiled rows: said, not timed
         assert not compiler
@@ -101,8 +107,10 @@ def test_the_issue_targets_on_loop_ticks_and_stack_are_judged_or_not_measured():
     def whole(name, median, p99):
         return {"name": name, "median_us": median, "p99_us": p99}
 
+    compiled_001 = {**tick("001", 20.0, 1.8), "resolver": "pinv compiled", "rows": "compiled"}
     data = {
-        "cases": [tick("000", 20.0, 1.5), tick("001", 30.0, 2.5), tick("003", 90.0, 1.9)],
+        "cases": [tick("000", 20.0, 1.5), tick("001", 30.0, 2.5), tick("003", 90.0, 1.9),
+                  compiled_001],
         "peers": [],
         "closed_loop": {"realtime_factor": 12.0, "realtime_factor_c": 60.0,
                         "realtime_factor_compiled_c": 70.0, "physics_only_factor": 80.0},
@@ -119,6 +127,8 @@ def test_the_issue_targets_on_loop_ticks_and_stack_are_judged_or_not_measured():
     met = {k: t["met"] for k, t in got.items()}
     assert met["000 tick / its solve (pinv, closed loop)"] is True
     assert met["001 tick / its solve (pinv, closed loop)"] is False  # 2.5 > 2
+    assert met["001 tick / its solve (pinv, compiled rows, closed loop)"] is True  # 1.8 <= 2
+    assert not any("000 tick / its solve (pinv, compiled" in k for k in met)  # not run: no row
     assert met["002 tick / its solve (pinv, closed loop)"] == "not measured"
     assert met["003 tick / its solve (pinv, closed loop)"] is True
     assert met["003 tick median (pinv, closed loop) [us]"] is True  # 90 <= 100

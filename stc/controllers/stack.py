@@ -22,6 +22,7 @@ import numpy as np
 
 from stc.controllers import register_controller
 from stc.controllers.base import AccelerationIntegrator, solution_info
+from stc.controllers.stack_solve import StackSolve, check_compiled_options
 from stc.errors import ConfigError
 from stc.hierarchy import Resolver
 from stc.measurement import Command, Measurement
@@ -29,7 +30,6 @@ from stc.robot import Robot
 from stc.stack_config import ConfiguredStack, build_stack
 from stc.tasks import ForceTask, FrameTask
 from stc.tasks.base import UNKNOWN_ORDER
-from stc.validate import bool_option
 
 
 @dataclass
@@ -46,13 +46,7 @@ class StackParams:
     check_every: int = 100
 
     def __post_init__(self):
-        bool_option("controller.compiled", self.compiled)
-        if isinstance(self.check_every, bool) or not isinstance(self.check_every, int):
-            raise ConfigError(
-                "controller.check_every", f"must be an int >= 1, got {self.check_every!r}"
-            )
-        if self.check_every < 1:
-            raise ConfigError("controller.check_every", f"must be >= 1, got {self.check_every!r}")
+        check_compiled_options(self.compiled, self.check_every)
         if self.command not in ("position", "velocity"):
             raise ConfigError(
                 "controller.command", f"must be 'position' or 'velocity', got {self.command!r}"
@@ -90,11 +84,9 @@ class StackController:
         self.switching = [e.task for e in self.config.entries if e.task.order == constraint_order]
         self.info: dict = {}
         self.t0 = 0.0
-        self.compiled = None
-        if params.compiled:  # NotCompilable names a task the compiler does not take
-            from stc.codegen.stack_tick import CompiledStack
-
-            self.compiled = CompiledStack(self.config.stack, robot, params.check_every)
+        # NotCompilable names a task the compiler does not take
+        self.rows = StackSolve(self.config.stack, robot, params.compiled, params.check_every)
+        self.compiled = self.rows.compiled
 
     @property
     def stack(self):
@@ -103,20 +95,13 @@ class StackController:
     def reset(self, m: Measurement) -> None:
         self.integrator.reset(m.q, m.qd)
         self.config.reset(self.robot, m.q)
-        if self.compiled is not None:
-            self.compiled.reset()
+        self.rows.reset()
         self.t0 = m.t
 
     def step(self, m: Measurement) -> Command:
         self.config.set_targets(m.t - self.t0)
-        if self.compiled is None:
-            sol = self.resolver.solve(self.config.stack.hierarchy(self.robot, m))
-        else:  # rows and solve in one compiled call where the resolver can (solve_fused)
-            sol = self.compiled.solve(self.resolver, self.robot, m)
-        info = solution_info(sol)
-        if self.compiled is not None:
-            info["compiled"] = self.compiled.last_compiled
-            info["compiled_failures"] = self.compiled.failures
+        sol = self.rows.solve(self.resolver, m)
+        info = {**solution_info(sol), **self.rows.info()}
         if self.force is not None:
             info.update(phi=self.force.phi.copy(), sigma=self.force.sigma.copy())
             info["gain"] = np.array(self.force.gain_law.gain, dtype=float)

@@ -24,7 +24,7 @@ from stc.app.bench.cases import (
 from stc.app.bench.peers import peer_callables
 from stc.app.bench.stack import stack_ik_config, stack_tick_bench
 from stc.app.bench.targets import evaluate
-from stc.app.bench.ticks import PAPER_CONFIGS, paper_tick
+from stc.app.bench.ticks import PAPER_CONFIGS, compiles, paper_tick
 from stc.atomic import write_json_atomic
 from stc.config import ResolverConfig
 from stc.hierarchy import Hierarchy, Resolver, Solution
@@ -75,7 +75,9 @@ def solve_and_peer_cases(quick: bool, count: int, repeats: int) -> tuple[list[di
 def tick_cases(quick: bool, repeats: int) -> list[dict]:
     """(b) the full control tick of each paper controller, timed inside its closed loop: every
     paper with every resolver (pinv, cascade:daqp, the compiled cascades); with ``quick``, 000
-    with every resolver and the others with pinv only (their targets read the pinv tick)."""
+    with every resolver and the others with pinv only (their targets read the pinv tick). A
+    paper whose controller takes ``compiled`` (its stack's rows from one compiled call) is run
+    once more with them and pinv (resolver ``"pinv compiled"``)."""
     ticks = 100 if quick else 500
     from solvers.registry import compiled_cascades
 
@@ -83,8 +85,11 @@ def tick_cases(quick: bool, repeats: int) -> list[dict]:
     resolvers += [ResolverConfig(method="cascade", backend=b) for b in compiled_cascades()]
     cases = []
     for paper in PAPER_CONFIGS:
-        for rcfg in resolvers if paper == "000" or not quick else resolvers[:1]:
-            c = paper_tick(paper, rcfg, ticks, repeats)
+        runs = [(r, False) for r in (resolvers if paper == "000" or not quick else resolvers[:1])]
+        if compiles(paper):  # the controller's stack rows from one compiled call, with pinv
+            runs.append((resolvers[0], True))
+        for rcfg, compiled in runs:
+            c = paper_tick(paper, rcfg, ticks, repeats, compiled=compiled)
             cases.append(c)
             _say(f"  tick_{paper}  {c['resolver']:28s} {c['median_us']:9.1f} us "
                  f"(solve {c['solve_median_us']:.1f} us, x{c['tick_over_solve']:.1f})")  # fmt: skip

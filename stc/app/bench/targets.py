@@ -45,6 +45,12 @@ def _pink_over(data: dict, stc_tick: str) -> float:
     return float(ratios[stc_tick]["median"]) if stc_tick in ratios else math.nan
 
 
+def _compiled_paper_ticks(data: dict) -> list[dict]:
+    """The paper ticks run with the controller's compiled stack rows (``tick_cases``)."""
+    return [c for c in data["cases"] if c["name"].startswith("tick_") and
+            c.get("rows") == "compiled"]  # fmt: skip
+
+
 def evaluate(data: dict) -> list[dict]:
     """``[{"target", "measured", "limit", "kind", "met", "from"}]`` for one bench run."""
     pinv = _get(_case(data, "solve_000", "pinv:jacobi"))
@@ -80,6 +86,10 @@ def evaluate(data: dict) -> list[dict]:
         *[(f"{p} tick / its solve (pinv, closed loop)",
            _get(_case(data, f"tick_{p}", "pinv"), "tick_over_solve"), 2.0, "<=",
            f"tick_{p} pinv: median tick / median solve of the same ticks") for p in OTHERS],
+        *[(f"{c['name'][5:]} tick / its solve (pinv, compiled rows, closed loop)",
+           _get(c, "tick_over_solve"), 2.0, "<=",
+           f"{c['name']} pinv compiled: median tick / median solve (rows and solve fused) of "
+           "the same ticks") for c in _compiled_paper_ticks(data)],
         ("003 tick median (pinv, closed loop) [us]", _get(_case(data, "tick_003", "pinv")), 100.0,
          "<=", "tick_003 pinv median_us"),
         ("compiled 000 tick, C side [us]", compiled, 3.0, "<=", "tick_000 compiled:c"),

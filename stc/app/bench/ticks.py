@@ -10,6 +10,7 @@ first ``warmup`` ticks are dropped (numba and solver set-up).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from pathlib import Path
 
@@ -72,11 +73,33 @@ def tick_stats(step_ns: list[int], solve_us: list[float], repeats: int, warmup: 
     }
 
 
-def paper_tick(paper: str, rcfg: ResolverConfig, ticks: int, repeats: int, warmup: int = 20):
-    """Run ``paper``'s example for ``warmup + ticks`` ticks with ``rcfg``; its tick statistics."""
-    return config_tick(
-        load_config(CONFIGS / PAPER_CONFIGS[paper]), f"tick_{paper}", rcfg, ticks, repeats, warmup
-    )
+def compiles(paper: str) -> bool:
+    """Whether ``paper``'s controller takes ``[controller] compiled`` (its rows from one compiled
+    call: stc.controllers.stack_solve)."""
+    from stc.controllers import controller_classes
+
+    cfg = load_config(CONFIGS / PAPER_CONFIGS[paper])
+    params = controller_classes(cfg.scenario.controller)[1]
+    return "compiled" in {f.name for f in dataclasses.fields(params)}
+
+
+def paper_tick(
+    paper: str,
+    rcfg: ResolverConfig,
+    ticks: int,
+    repeats: int,
+    warmup: int = 20,
+    compiled: bool = False,
+):
+    """Run ``paper``'s example for ``warmup + ticks`` ticks with ``rcfg`` (and with ``compiled``
+    the controller's compiled rows, certified one tick in 100 as by default); its tick
+    statistics, ``"rows"`` saying which."""
+    sets = ["controller.compiled=true"] if compiled else []
+    cfg = load_config(CONFIGS / PAPER_CONFIGS[paper], sets)
+    out = config_tick(cfg, f"tick_{paper}", rcfg, ticks, repeats, warmup)
+    if compiled:
+        out["resolver"] += " compiled"
+    return {**out, "rows": "compiled" if compiled else "python"}
 
 
 def config_tick(cfg, name: str, rcfg: ResolverConfig, ticks: int, repeats: int, warmup: int = 20):

@@ -38,6 +38,7 @@ import numpy as np
 
 from stc.controllers import register_controller
 from stc.controllers.base import AccelerationIntegrator, solution_info
+from stc.controllers.stack_solve import StackSolve, check_compiled_options
 from stc.errors import ConfigError
 from stc.hierarchy import Resolver
 from stc.measurement import Command, Measurement
@@ -82,8 +83,13 @@ class BeltGrindingParams:
     K3v: float = 3.0
     feedback: str = "command"  # "command" | "measured"
     steady_after_s: float = 2.0  # the steady part of a pass starts this long after contact
+    # the stack's rows from one compiled call, certified one tick in check_every
+    # (stc.controllers.stack_solve); the Python rows by default
+    compiled: bool = False
+    check_every: int = 100
 
     def __post_init__(self):
+        check_compiled_options(self.compiled, self.check_every)
         if self.workpiece not in ("auto", "plane", "curved"):
             raise ConfigError(
                 "controller.workpiece", f"'auto', 'plane' or 'curved', got {self.workpiece!r}"
@@ -136,6 +142,7 @@ class BeltGrinding:
         self.orientation = FrameTask("tool", Kp, Kv, "orientation", name="orientation", **kw)
         posture = PostureTask(params.K3p, params.K3v)  # 000 eq. (31), the robot's q_home
         self.stack = Stack([[self.tip], [self.orientation], [posture]])
+        self.rows = StackSolve(self.stack, robot, params.compiled, params.check_every)
         self.feed, self.n = np.asarray(params.path.feed), np.asarray(params.path.normal)
         self.info: dict = {}
 
@@ -147,6 +154,7 @@ class BeltGrinding:
             )
         self.integrator.reset(m.q, m.qd)
         self.stack.reset()
+        self.rows.reset()
         T0 = self.robot.fk(m.q)
         self.p0 = T0[:3, 3].copy()
         self.orientation.set_target(T0)  # the start orientation, held
@@ -214,11 +222,14 @@ class BeltGrinding:
         v_ref, a_ref = ud * self.feed + wd * self.n, udd * self.feed + wdd * self.n
         self.T_ref[:3, 3] = p_ref
         zero = np.zeros(3)  # the orientation rows of Level 1 are masked out
-        self.tip.set_target(self.T_ref, np.r_[v_ref, zero], np.r_[a_ref, zero])
+        self.tip.set_target(
+            self.T_ref, np.concatenate((v_ref, zero)), np.concatenate((a_ref, zero))
+        )
         fb = m if P.feedback == "measured" else Measurement(m.t, *self.integrator.state())
-        sol = self.resolver.solve(self.stack.hierarchy(robot, fb))  # 000 eq. (29)-(31)
+        sol = self.rows.solve(self.resolver, fb)  # 000 eq. (29)-(31)
         self.info = {
             **solution_info(sol),
+            **self.rows.info(),
             "pass": ph.index,
             "phase": PHASES.index(ph.name),
             "k": k,
