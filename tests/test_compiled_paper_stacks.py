@@ -50,3 +50,47 @@ def test_belt_grinding_compiled_options_are_checked():
         BeltGrindingParams(compiled="yes")
     with pytest.raises(ConfigError, match="controller.check_every"):
         BeltGrindingParams(check_every=0)
+
+
+def test_tracking_compiled_rows_in_closed_loop():
+    """003's default variant (tracking, then 003 eq. (5)'s null space, whose compiler the paper
+    registers): certified every algorithm period, the Python rows' trajectory."""
+    q_py, _ = _run("spray_puma560.toml", 0.3, [])
+    on = ["controller.compiled=true", "controller.check_every=1"]
+    q_c, c = _run("spray_puma560.toml", 0.3, on)
+    cs = c.rows.compiled
+    assert cs.ticks == cs.checks == 600 and cs.failures == 0  # 60 ticks of 10 substeps
+    assert c.info["compiled"] and c.info["compiled_failures"] == 0
+    np.testing.assert_allclose(q_c, q_py, rtol=0, atol=1e-9)
+
+
+def test_tracking_barrier_variants_are_refused_naming_the_task():
+    from stc.errors import NotCompilable
+
+    with pytest.raises(NotCompilable, match="'pc' \\(PlaneTask\\)"):
+        _run("spray_puma560.toml", 0.01, ["controller.compiled=true",
+                                          "controller.switching='discrete'"])  # fmt: skip
+
+
+def test_null_space_task_shape_and_the_compiler_registry(tmp_path):
+    from stc.codegen.stack_rows import register_rows_compiler
+    from stc.codegen.stack_tick import CompiledStack
+    from stc.errors import NotCompilable, ShapeError
+    from stc.papers.p003_tracking.compiled_rows import null_space_rows
+    from stc.papers.p003_tracking.tasks import NullSpaceTask
+    from stc.robots import get_robot
+    from stc.tasks import FrameTask, Stack
+
+    robot = get_robot("puma560")
+    track = FrameTask("tool", kp=2.0, mask="position", form="velocity")
+    with pytest.raises(NotCompilable, match="shape"):
+        CompiledStack(Stack([[track], [NullSpaceTask()]], joints=range(5)), robot,
+                      cache_dir=tmp_path)  # fmt: skip
+    null = NullSpaceTask(shape=(5, 2))
+    with pytest.raises(ShapeError, match="null_space"):
+        null.set(np.zeros((5, 3)), np.zeros(3))
+    with pytest.raises(ShapeError, match="driven joints"):  # its rows need the stack's joints
+        CompiledStack(Stack([[track], [null]]), robot, cache_dir=tmp_path)
+    register_rows_compiler(NullSpaceTask)(null_space_rows)  # the same one again: no change
+    with pytest.raises(ValueError, match="registered already"):
+        register_rows_compiler(NullSpaceTask)(lambda task, kin: null_space_rows(task, kin))

@@ -17,12 +17,17 @@ What the graph takes as constants is what decides the rows' shape: the task type
 mask, reference, form and activation, and the robot's limits (which rows are finite). A task the
 compiler does not know raises :class:`stc.errors.NotCompilable` naming it; the caller never gets
 a row it cannot reproduce.
+
+The compilers of :mod:`stc.tasks` are here; a task type defined elsewhere (a paper's own rows,
+a user's) registers its compiler with :func:`register_rows_compiler` in a module that the code
+asking for compiled rows imports first (003: ``stc.papers.p003_tracking.compiled_rows``).
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import casadi as ca
 import numpy as np
@@ -49,6 +54,9 @@ class TaskRows:
     unpack: Callable[[TaskBase, np.ndarray], None] | None = None
     keep: ca.SX | None = None
     store: Callable[[TaskBase, np.ndarray], None] | None = None
+    #: ``A`` has a column per driven joint of the stack already (as ``Stack._driven`` takes a
+    #: task whose rows are over them), not one per joint of the robot
+    driven: bool = False
 
 
 class Kinematics:
@@ -261,13 +269,29 @@ def force_rows(task: ForceTask, kin: Kinematics) -> TaskRows:
     return TaskRows(A, b, None, None, p, pack)
 
 
-COMPILERS: dict[type, Callable[[TaskBase, Kinematics], TaskRows]] = {
-    FrameTask: frame_rows,  # type: ignore[dict-item]
-    PostureTask: posture_rows,  # type: ignore[dict-item]
-    JointLimitTask: joint_limit_rows,  # type: ignore[dict-item]
-    JointSpeedLimitTask: joint_speed_limit_rows,  # type: ignore[dict-item]
-    ForceTask: force_rows,  # type: ignore[dict-item]
+#: ``fn(task, kin)`` of one task type (its first argument typed as that type)
+Compiler = Callable[[Any, Kinematics], TaskRows]
+
+COMPILERS: dict[type, Compiler] = {
+    FrameTask: frame_rows,
+    PostureTask: posture_rows,
+    JointLimitTask: joint_limit_rows,
+    JointSpeedLimitTask: joint_speed_limit_rows,
+    ForceTask: force_rows,
 }
+
+
+def register_rows_compiler(task_type: type) -> Callable[[Compiler], Compiler]:
+    """Decorator: ``fn(task, kin) -> TaskRows`` compiles the rows of ``task_type`` (its exact
+    type, as :func:`task_rows` looks it up); a type registered twice is a programming error."""
+
+    def register(fn: Compiler) -> Compiler:
+        if task_type in COMPILERS and COMPILERS[task_type] is not fn:
+            raise ValueError(f"a rows compiler of {task_type.__name__} is registered already")
+        COMPILERS[task_type] = fn
+        return fn
+
+    return register
 
 
 def task_rows(task: TaskBase, kin: Kinematics) -> TaskRows:

@@ -65,10 +65,15 @@ def build_stack_function(stack: Stack, robot: Robot) -> tuple[ca.Function, list[
     kin = Kinematics(robot, q, qd)
     parts = [task_rows(t, kin) for t in stack.tasks]
     cols = stack.joints
-    A = ca.vertcat(*[p.A for p in parts])
+    idx = list(range(robot.n))
     if cols is not None:  # the driven joints' columns only (Stack._driven)
-        idx = list(range(robot.n))[cols] if isinstance(cols, slice) else [int(c) for c in cols]
-        A = A[:, idx]
+        idx = idx[cols] if isinstance(cols, slice) else [int(c) for c in cols]
+    for t, part in zip(stack.tasks, parts, strict=True):
+        if part.driven and (cols is None or part.A.size2() != len(idx)):  # as Stack._driven
+            raise ShapeError(f"compiled rows of task {t.name!r} (over the driven joints)",
+                             f"({part.b.numel()}, {len(idx)}) in a stack with joints",
+                             part.A.shape)  # fmt: skip
+    A = ca.vertcat(*[p.A if p.driven or cols is None else p.A[:, idx] for p in parts])
     b = ca.vertcat(*[p.b for p in parts])
     act = ca.vertcat(*[p.act if p.act is not None else ca.DM.ones(p.b.numel()) for p in parts])
     phis = [p.phi for p in parts if p.phi is not None]

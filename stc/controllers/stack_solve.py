@@ -1,7 +1,7 @@
 """A controller's stack, solved each tick with Python rows or with rows from one compiled call.
 
 Every controller whose hierarchy is a :class:`stc.tasks.Stack` (the generic ``stack``, 001's
-``belt_grinding``) takes the same two ``[controller]`` options:
+``belt_grinding``, 003's ``tracking``) takes the same two ``[controller]`` options:
 
 - ``compiled`` (default ``false``): the rows of every level from one compiled C call
   (:class:`stc.codegen.stack_tick.CompiledStack`), with the pinv solve in the same call where
@@ -65,6 +65,13 @@ class StackSolve:
         if self.compiled is None:
             return resolver.solve(self.stack.hierarchy(self.robot, m))
         return self.compiled.solve(resolver, self.robot, m)  # fused with pinv where it can
+
+    def hierarchy(self, m: Measurement):
+        """This tick's hierarchy (the stateful tasks advance), for a controller that reads its
+        rows besides solving them (003 reads the tracking level's ``b``)."""
+        if self.compiled is None:
+            return self.stack.hierarchy(self.robot, m)
+        return self.compiled.hierarchy(self.robot, m)
 
     def info(self) -> dict:
         """The tick log's ``compiled`` (whether the compiled rows answered) and

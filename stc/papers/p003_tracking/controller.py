@@ -45,6 +45,7 @@ import numpy as np
 
 from stc.controllers import register_controller
 from stc.controllers.base import solution_info
+from stc.controllers.stack_solve import StackSolve
 from stc.errors import ConfigError
 from stc.hierarchy import Hierarchy, Resolver, Status
 from stc.measurement import Command, Measurement
@@ -115,7 +116,7 @@ class Tracking:
         self.track = FrameTask(  # line 8, 003 eq. (18): on the tracked (tool) point
             "tool", kp=params.K_p, mask="position", form="velocity", name="tracking"
         )
-        self.null = NullSpaceTask("null_space")  # 003 eq. (5), second level
+        self.null = NullSpaceTask("null_space", (n, n - TASK_DIM))  # 003 eq. (5), level 2
         levels: list[list[TaskBase]] = [[self.track], [self.null]]
         if self.native:  # the barrier rows of 003 eq. (17), (25)
             P = params
@@ -144,6 +145,9 @@ class Tracking:
             )  # fmt: skip
             levels = [[self.pc, self.speed], [self.track], [self.rr], [self.null]]
         self.stack = Stack(levels, joints=range(n))  # joint 6 held (003 section 7)
+        if params.compiled:  # NullSpaceTask's compiler; the barrier variants: NotCompilable
+            import stc.papers.p003_tracking.compiled_rows  # noqa: F401
+        self.rows = StackSolve(self.stack, robot, params.compiled, params.check_every)
 
     @property
     def initial_q(self) -> np.ndarray:
@@ -161,6 +165,7 @@ class Tracking:
         self.qd_d = np.zeros(self.n)
         self.B: np.ndarray | None = None
         self.stack.reset()
+        self.rows.reset()
 
     def _hierarchy(self, m: Measurement, kin, B, b) -> Hierarchy:
         """003 eq. (5) as two levels from the stack; the QP-native variant adds the barrier
@@ -168,7 +173,7 @@ class Tracking:
         self.null.set(B, b)
         if self.barriers:
             self.rr.set(kin.sigma_rr, kin.grad_rr)
-        return self.stack.hierarchy(self.robot, m)
+        return self.rows.hierarchy(m)
 
     def _set_reference(self, p_star: np.ndarray, p_star_dot: np.ndarray) -> None:
         """The tracking task's target: ``p*_ref`` and its rate ``p*_ref_dot``."""
@@ -229,6 +234,7 @@ class Tracking:
         s = np.linalg.svd(kin.J, compute_uv=False)
         self.info = {
             **solution_info(sol),
+            **self.rows.info(),
             "status": status.value,
             "solve_us": solve_s * 1e6,
             "failed_substeps": failed,

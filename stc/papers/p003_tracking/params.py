@@ -7,6 +7,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from stc.controllers.stack_solve import check_compiled_options
 from stc.errors import ConfigError
 
 # 003 eq. (40): the flower's centre and petal amplitude, m; sim.scenes.spray draws the same path
@@ -75,8 +76,13 @@ class TrackingParams:
     speed_margin: float = 0.0
     align_basis: bool = True  # keep B continuous between ticks (tracking.null_space_basis)
     transient_error_m: float = 0.005  # metrics only: spray on below this error
+    # the stack's rows from one compiled call, certified one tick in check_every (counted in
+    # algorithm periods; stc.controllers.stack_solve); the default variant only
+    compiled: bool = False
+    check_every: int = 100
 
     def __post_init__(self):
+        check_compiled_options(self.compiled, self.check_every)
         n = len(self.q_mid)
         for key in ("q_mid", "dq_max", "q0", "qd_max"):
             v = getattr(self, key)

@@ -21,7 +21,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from stc.errors import StateError
+from stc.errors import ShapeError, StateError
 from stc.hierarchy import Task
 from stc.measurement import Measurement
 from stc.robot import Robot
@@ -35,13 +35,19 @@ class NullSpaceTask(TaskBase):
     form = "velocity"
     order = 0
 
-    def __init__(self, name: str = "null_space"):
+    def __init__(self, name: str = "null_space", shape: tuple[int, int] | None = None):
+        """``shape``: the basis' ``(n_driven, n - m)``, if known ahead (the compiled rows need
+        it, :mod:`stc.papers.p003_tracking.compiled_rows`); ``set`` then checks it."""
         super().__init__(name)
+        self.shape = None if shape is None else (int(shape[0]), int(shape[1]))
         self.B: np.ndarray | None = None
         self.b: np.ndarray | None = None
 
     def set(self, B: np.ndarray, b: np.ndarray) -> None:
         """The basis ``(n_driven, n - m)`` and the performance vector ``(n - m,)``."""
+        if self.shape is not None and (B.shape != self.shape or b.shape != self.shape[1:]):
+            raise ShapeError(f"task {self.name!r} B, b", f"{self.shape}, {self.shape[1:]}",
+                             B.shape + b.shape)  # fmt: skip
         self.B, self.b = B, b
 
     def _basis(self) -> tuple[np.ndarray, np.ndarray]:
