@@ -21,7 +21,6 @@ from stc.tasks import (
     FrameTask,
     JointLimitTask,
     JointSpeedLimitTask,
-    PlaneTask,
     PostureTask,
     Stack,
 )
@@ -266,11 +265,14 @@ def test_backward_drift_carries_the_jacobian_from_tick_to_tick(robot, check_ever
     assert cs.checks == 2 * sum(1 for k in range(8) if k % check_every == 0)
 
 
+class _OwnTask(PostureTask):
+    """A user's own task type: no compiler registered for it (a subclass is not its parent)."""
+
+
 def test_an_unknown_task_is_a_typed_error_naming_it(tmp_path):
     robot = get_robot("panda")
-    planes = PlaneTask([[0.0, 0.0, 1.0]], [0.5], K=0.2, u_plus=1.0, name="table")
-    stack = Stack([[planes], [PostureTask(1.0, 1.0)]])
-    with pytest.raises(NotCompilable, match="'table' \\(PlaneTask\\)"):
+    stack = Stack([[_OwnTask(1.0, 1.0, name="mine")], [PostureTask(1.0, 1.0)]])
+    with pytest.raises(NotCompilable, match="'mine' \\(_OwnTask\\)"):
         CompiledStack(stack, robot, cache_dir=tmp_path)
     with pytest.raises(InputValueError, match="check_every"):
         CompiledStack(Stack([[PostureTask(1.0, 1.0)]]), robot, check_every=0, cache_dir=tmp_path)

@@ -38,6 +38,7 @@ import math
 import casadi as ca
 import numpy as np
 
+import stc.codegen.contact_rows  # noqa: F401 - registers the contact tasks' compilers
 from stc.codegen.compile import CompiledFunction, compile_library, generate_source
 from stc.codegen.stack_certificate import RTOL, changed, rows_disagreement, snapshot
 from stc.codegen.stack_rows import Kinematics, TaskRows, task_rows
