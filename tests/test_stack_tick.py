@@ -200,10 +200,7 @@ def test_an_array_changed_in_place_is_left_to_the_certificate(tmp_path):
 @pytest.mark.parametrize(
     "make, option",
     [
-        (lambda: FrameTask("tool", kp=5.0, kd=3.0, drift="switching", u_plus=1.0), "drift"),
-        (lambda: FrameTask("tool", kp=5.0, kd=3.0, orientation="rpy", Ts=0.02), "orientation"),
-        (lambda: FrameTask("tool", kp=5.0, kd=3.0, target_rates="backward", Ts=0.02),
-         "target_rates"),
+        (lambda: FrameTask("tool", kp=5.0, kd=3.0, orientation="rpy", Ts=0.02), "rpy"),
         (lambda: JointLimitTask(margin=0.1, gain=1.0, switching="discrete", Ts=0.02),
          "switching"),
         (lambda: JointSpeedLimitTask(gain=1.0, switching="discrete", Ts=0.02), "switching"),

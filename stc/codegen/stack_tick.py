@@ -52,7 +52,7 @@ from stc.errors import InputValueError, ShapeError
 from stc.hierarchy import _NO_ROWS, Hierarchy, Level, Solution
 from stc.measurement import Measurement
 from stc.robot import Robot
-from stc.tasks import ForceTask, Stack, structure
+from stc.tasks import ForceTask, FrameTask, Stack, structure
 from stc.tasks.base import TaskBase
 
 log = logging.getLogger(__name__)
@@ -155,7 +155,14 @@ class CompiledStack:
             for t, part, ks in keeps
             if part.store is not None
         ]
-        self._stateful = [t for t in tasks if isinstance(t, ForceTask)]
+        # the tasks whose state the tick updates in Python before the pack (advance), and
+        # whose Python rows then come from that state (rows_from_state)
+        self._stateful = [
+            t
+            for t in tasks
+            if isinstance(t, ForceTask)
+            or (isinstance(t, FrameTask) and t.target_rates == "backward")
+        ]
         self._views = [self._p[ps] for _, _, ps, _, _ in self._tasks]  # bound once
         self._packers = [
             (part.pack, t, v) for (t, part, *_), v in zip(self._tasks, self._views, strict=True)
@@ -224,7 +231,7 @@ class CompiledStack:
             for t in lv:
                 task = (
                     t.rows_from_state(self.robot, m)
-                    if isinstance(t, ForceTask)
+                    if t in self._stateful
                     else t.compute(self.robot, m)
                 )
                 tasks.append(

@@ -205,6 +205,7 @@ class FrameTask(TaskBase):
         rates = target_rates == "backward"
         self.d_ref = PoseDifference(Ts, orientation) if rates else None  # line 4
         self.dd_ref = BackwardDifference(Ts) if rates else None  # line 5
+        self._advanced: Measurement | None = None  # the measurement the rates were taken at
         self.mask = _mask(mask)
         self.rows = np.flatnonzero(self.mask)
         self.target: np.ndarray | None = None
@@ -289,6 +290,24 @@ class FrameTask(TaskBase):
         :meth:`velocity_rows` in velocity form."""
         if self.form == "velocity":
             return self.velocity_rows(robot, m)
+        self.advance(m)
+        return self.rows_from_state(robot, m)
+
+    def advance(self, m: Measurement) -> None:
+        """The tick's state update: with ``target_rates="backward"``, ``v_ref`` and ``a_ref``
+        from the targets (000 pseudo-code lines 4-5), once per measurement ``m`` (a second call
+        with the same ``m`` changes nothing: a controller that reads the rates before the rows,
+        as 002's does, calls it first). Nothing to do otherwise."""
+        self._target()
+        if self.d_ref is None or self.dd_ref is None or m is self._advanced:
+            return
+        self._advanced = m
+        self.v_ref = self.d_ref.update(self.target)  # 000 pseudo-code line 4
+        self.a_ref = self.dd_ref.update(self.v_ref)  # 000 pseudo-code line 5
+
+    def rows_from_state(self, robot: Robot, m: Measurement) -> Task:
+        """The acceleration-form rows of :meth:`compute` for the rates of the last
+        :meth:`advance` (no update of the target rates)."""
         self._target()
         if self.orientation == "rpy":
             J, pose = robot.frame_state(m.q, self.frame)[1:]  # analytic Jacobian, rpy pose
@@ -299,9 +318,6 @@ class FrameTask(TaskBase):
             )
         e = self._pose_error(pose)
         self.pose, self.e = pose, e
-        if self.d_ref is not None and self.dd_ref is not None:
-            self.v_ref = self.d_ref.update(self.target)  # 000 pseudo-code line 4
-            self.a_ref = self.dd_ref.update(self.v_ref)  # 000 pseudo-code line 5
         e_dot = self.v_ref - J @ m.qd
         a_c = self.a_ref + self.kd * e_dot + self.kp * e  # 000 eq. (30)
         if self.u_plus is not None:  # 002 eq. (19), (23): the switching term for - Jdot qd
@@ -376,6 +392,7 @@ class FrameTask(TaskBase):
         for f in (self.d_J, self.d_ref, self.dd_ref):
             if f is not None:
                 f.reset()
+        self._advanced = None
         if self.target_rates == "backward":
             self.v_ref, self.a_ref = _no_rate(), _no_rate()
         self.last_drift = None
