@@ -83,3 +83,21 @@ def test_advance_takes_the_rates_once_per_measurement():
         a, b = once.compute(robot, m), twice.compute(robot, m)
         np.testing.assert_array_equal(a.b, b.b)
     assert np.any(once.v_ref != 0.0)
+
+
+def test_a_sliding_variable_zero_to_rounding_switches_nothing():
+    """002's first automatic tick: the target is the pose, so ``e_dot + K_p/K_d e`` is zero up to
+    the rounding of the kinematics; within SIGN_ZERO the switching term is 0 (Python and
+    compiled alike), past it the full ``u+``."""
+    from stc.tasks.frame import SIGN_ZERO
+
+    robot = get_robot("panda")
+    q = robot.random_configuration(np.random.default_rng(5), margin=0.4)
+    m = Measurement(0.0, q, np.zeros(robot.n))
+    task = FrameTask("tool", 9.0, 9.0, orientation="rpy", drift="switching", u_plus=0.5)
+    for offset, term in ((0.0, 0.0), (0.5 * SIGN_ZERO, 0.0), (1e-9, 0.5)):
+        pose = robot.pose(q, "tool")
+        pose[2] += offset
+        task.set_target(pose)
+        b = task.compute(robot, m).b
+        np.testing.assert_allclose(b[2] - 9.0 * offset, term, rtol=0, atol=1e-12)

@@ -94,3 +94,22 @@ def test_null_space_task_shape_and_the_compiler_registry(tmp_path):
     register_rows_compiler(NullSpaceTask)(null_space_rows)  # the same one again: no change
     with pytest.raises(ValueError, match="registered already"):
         register_rows_compiler(NullSpaceTask)(lambda task, kin: null_space_rows(task, kin))
+
+
+def test_cooperative_sanding_compiled_rows_in_both_modes():
+    """002 (experiment 1: automatic, then the weight on the handle from 1 s: manual): a compiled
+    stack per mode of Level 3, Levels 1-2 shared; certified every tick, never failed (the
+    switching drift's sign at a zero sliding variable, 002's first automatic tick, counts as
+    zero in both: stc.tasks.frame.SIGN_ZERO), the Python rows' trajectory; the level breakdown
+    (Fig. 8) read from the compiled rows."""
+    q_py, c_py = _run("sanding_kr6_exp1.toml", 1.3, [])
+    on = ["controller.compiled=true", "controller.check_every=1"]
+    q_c, c = _run("sanding_kr6_exp1.toml", 1.3, on)
+    ticks = {manual: rows.compiled.ticks for manual, rows in c.rows.items()}
+    assert ticks[True] > 0 and ticks[False] > 0, ticks  # both modes ran
+    for rows in c.rows.values():
+        assert rows.compiled.checks == rows.compiled.ticks and rows.compiled.failures == 0
+    assert c.info["compiled"] and c.info["mode"] == 1
+    np.testing.assert_allclose(q_c, q_py, rtol=0, atol=1e-9)
+    for a, b in zip(c.info["qdd_levels"], c_py.info["qdd_levels"], strict=True):
+        np.testing.assert_allclose(a, b, rtol=1e-7, atol=1e-9)

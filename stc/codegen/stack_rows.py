@@ -38,6 +38,7 @@ from stc.robot import Robot
 from stc.rotations import GIMBAL
 from stc.tasks import ForceTask, FrameTask, JointLimitTask, JointSpeedLimitTask, PostureTask
 from stc.tasks.base import TaskBase
+from stc.tasks.frame import SIGN_ZERO
 
 Pack = Callable[[TaskBase, Robot, Measurement, np.ndarray], None]
 
@@ -187,7 +188,8 @@ def frame_rows(task: FrameTask, kin: Kinematics) -> TaskRows:
         a_c = a_ref + kd * e_dot + kp * e  # 000 eq. (30)
         if switching:  # 002 eq. (19), (23): the switching term stands in for - Jdot qd
             u_plus = p[40:46]
-            r = a_c + ca.sign(e_dot + kp / kd * e) * u_plus
+            s_ = e_dot + kp / kd * e
+            r = a_c + ca.if_else(ca.fabs(s_) <= SIGN_ZERO, 0.0, ca.sign(s_)) * u_plus
         else:
             r = a_c - drift  # 000 eq. (29)
     if task.reference == "world":

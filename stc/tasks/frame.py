@@ -61,6 +61,10 @@ MASKS = {"position": (True,) * 3 + (False,) * 3, "orientation": (False,) * 3 + (
 REFERENCES = ("world", "local")
 DRIFTS = ("exact", "backward", "switching")
 TARGET_RATES = ("given", "backward")
+#: the switching drift's sliding variable ``e_dot + K_p/K_d e`` counts as zero within this (m/s,
+#: rad/s): at a target equal to the pose (002's first automatic tick) it is 0 to rounding, and
+#: its sign there is the rounding's, not the model's (the compiled rows and Pinocchio differ)
+SIGN_ZERO = 1e-12
 
 
 def _no_rate() -> np.ndarray:
@@ -321,7 +325,8 @@ class FrameTask(TaskBase):
         e_dot = self.v_ref - J @ m.qd
         a_c = self.a_ref + self.kd * e_dot + self.kp * e  # 000 eq. (30)
         if self.u_plus is not None:  # 002 eq. (19), (23): the switching term for - Jdot qd
-            sw = np.sign(e_dot + self.kp / self.kd * e) * self.u_plus
+            s_ = e_dot + self.kp / self.kd * e  # 002 eq. (19), (23): sign(s) u+
+            sw = np.where(np.abs(s_) <= SIGN_ZERO, 0.0, np.sign(s_)) * self.u_plus
             self.last_drift = -sw
             return Task(J[self.rows], (a_c + sw)[self.rows], self.name)
         if self.d_J is not None:

@@ -38,6 +38,7 @@ import numpy as np
 
 from stc.controllers import register_controller
 from stc.controllers.base import AccelerationIntegrator, solution_info
+from stc.controllers.stack_solve import StackSolve, check_compiled_options
 from stc.errors import ConfigError, InputValueError
 from stc.filters import BackwardDifference
 from stc.hierarchy import Hierarchy, Level, Resolver
@@ -46,7 +47,7 @@ from stc.papers.p002_cooperative_sanding.cycle import AutomaticCycle, CycleParam
 from stc.robot import Robot
 from stc.rotations import quat_matrix, roll_pitch_of
 from stc.smc import SWITCHING
-from stc.tasks import AdmittanceTask, ApproachTask, BoundaryTask, FrameTask
+from stc.tasks import AdmittanceTask, ApproachTask, BoundaryTask, FrameTask, Stack, TaskBase
 
 #: extras read for d, n and the workpiece pose (position, quaternion w x y z), per source
 SENSING = {
@@ -85,8 +86,13 @@ class CooperativeSandingParams:
     cycle: CycleParams = field(default_factory=CycleParams)
     sensing: str = "vision"  # "vision" (the estimate in the extras) or "true" (the truth)
     level_breakdown: bool = False  # also solve levels 1 and 1-2 alone, for Figs. 8 and 14
+    # the rows of each mode's stack from one compiled call, certified one tick in check_every
+    # (stc.controllers.stack_solve); the Python rows by default
+    compiled: bool = False
+    check_every: int = 100
 
     def __post_init__(self):
+        check_compiled_options(self.compiled, self.check_every)
         positive: tuple[str, ...]
         positive = ("eps_d", "K_d1", "W", "H", "M", "K_b1", "u1", "K_p2", "K_d2", "F_th")
         positive += ("K_p3", "K_d3")
@@ -153,6 +159,14 @@ class CooperativeSanding:
             "tool", P.K_p3, P.K_d3, name="automatic",
             orientation="rpy", drift="switching", u_plus=P.u3a,
         )  # fmt: skip
+        # with `compiled`: a stack per mode of Level 3 (manual, automatic), sharing Levels 1-2
+        self.rows: dict[bool, StackSolve] | None = None
+        if P.compiled:
+            top: list[list[TaskBase]] = [[self.approach, self.boundary], [self.orientation]]
+            self.rows = {
+                manual: StackSolve(Stack([*top, [task]]), robot, True, P.check_every)
+                for manual, task in ((True, self.admittance), (False, self.tracking))
+            }
         self.info: dict = {}
 
     def reset(self, m: Measurement) -> None:
@@ -162,6 +176,8 @@ class CooperativeSanding:
         tasks = (self.approach, self.boundary, self.orientation, self.admittance, self.tracking)
         for task in tasks:
             task.reset()
+        for rows in (self.rows or {}).values():
+            rows.reset()
         self.cycle = AutomaticCycle(self.p.cycle)
         self.manual: bool | None = None  # the mode of the previous tick (None before the first)
         self.yaw_hold = 0.0
@@ -184,13 +200,10 @@ class CooperativeSanding:
             raise InputValueError("cooperative_sanding needs the F/T wrench (the guidance sensor)")
         d, n, R_w, o_w = self.sensing(m)
         pose = robot.pose(m.q)  # Table 1, line 3
-        # Level 1 (002 eq. (17)-(18)): both rows switched by pos(phi), or held for the next sample
-        level1 = Level([self.approach.compute(robot, m), self.boundary.compute(robot, m)])
-        ap, bd = self.approach.row, self.boundary.row
         # Level 2 (002 eq. (19)); position and yaw are masked out (M_2), their target unused
         o_ref = roll_pitch_of(n)  # line 2
         self.orientation.set_target(np.concatenate([[0.0, 0.0, 0.0], o_ref, [0.0]]))
-        level2 = Level([self.orientation.compute(robot, m)])  # lines 8-9, 12-13, 18-19
+        self.orientation.advance(m)  # its rates, differenced from the targets (lines 8-9)
         od_ref, odd_ref = self.orientation.v_ref[3:5], self.orientation.a_ref[3:5]
         # Level 3: manual (eq. (22)) or automatic (eq. (23)) operation
         manual = bool(np.linalg.norm(m.wrench) >= P.F_th)  # line 20
@@ -198,7 +211,6 @@ class CooperativeSanding:
         if manual:
             if self.manual is False:
                 self.cycle.interrupt(m.t)
-            level3 = Level([self.admittance.compute(robot, m)])  # lines 21-22
         else:
             if self.manual is not False:  # automatic operation (re)begins
                 self.yaw_hold = float(pose[5])
@@ -212,12 +224,13 @@ class CooperativeSanding:
             pd6 = np.concatenate([pd_ref, od_ref, [0.0]])
             pdd6 = np.concatenate([pdd_ref, odd_ref, [0.0]])
             self.tracking.set_target(p_ref, pd6, pdd6)
-            level3 = Level([self.tracking.compute(robot, m)])  # lines 14-15, 24-25
         self.manual = manual
-        hierarchy = Hierarchy([level1, level2, level3])
+        hierarchy = self._hierarchy(m, manual)
+        ap, bd = self.approach.row, self.boundary.row
         sol = self.resolver.solve(hierarchy)  # Table 1, lines 27-31
         self.info = {
             **solution_info(sol),
+            **(self.rows[manual].info() if self.rows is not None else {}),
             "phi": [ap.phi, bd.phi],
             "active": [float(ap.phi > 0), float(bd.phi > 0)],
             "d": d,
@@ -240,6 +253,21 @@ class CooperativeSanding:
         if not sol.found:
             return self.integrator.hold()
         return self.integrator.command(sol.x)  # lines 32-33
+
+    def _hierarchy(self, m: Measurement, manual: bool) -> Hierarchy:
+        """Levels 1-3 of the tick, from Python or from the mode's compiled stack."""
+        if self.rows is not None:
+            return self.rows[manual].hierarchy(m)
+        robot = self.robot
+        # Level 1 (002 eq. (17)-(18)): both rows switched by pos(phi), or held for the next sample
+        level1 = Level([self.approach.compute(robot, m), self.boundary.compute(robot, m)])
+        level2 = Level([self.orientation.compute(robot, m)])  # lines 8-9, 12-13, 18-19
+        level3 = Level(
+            [self.admittance.compute(robot, m)]  # lines 21-22
+            if manual
+            else [self.tracking.compute(robot, m)]  # lines 14-15, 24-25
+        )
+        return Hierarchy([level1, level2, level3])
 
     def metrics(self, records: list[dict]) -> dict:
         """002's figures from the tick log (``metrics`` of this package)."""
