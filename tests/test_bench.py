@@ -23,7 +23,7 @@ def test_quick_bench_writes_the_schema(tmp_path):
     assert all(c["median_us"] > 0 for c in data["cases"])
     assert data["machine"]["versions"]["numpy"]
     assert (tmp_path / "bench.png").stat().st_size > 0
-    # 23, and one per paper whose controller compiles its stack's rows (001, 002, 003)
+    # 23, and one per paper whose controller compiles its stack's rows (all four)
     compiled_ticks = [c for c in data["cases"] if c.get("rows") == "compiled"]
     assert len(data["targets"]) == 23 + len(compiled_ticks)
     # the figures the targets read, measured by the quick run too: every target judged
@@ -44,7 +44,8 @@ def test_quick_bench_writes_the_schema(tmp_path):
         c = pinv_ticks[f"tick_{paper}"]
         assert math.isfinite(c["tick_over_solve"]) and c["median_us"] > 0, paper
     if compiler:
-        assert [c["name"] for c in compiled_ticks] == ["tick_001", "tick_002", "tick_003"]
+        names = [c["name"] for c in compiled_ticks]
+        assert names == ["tick_000", "tick_001", "tick_002", "tick_003"]
         for c in compiled_ticks:
             assert c["resolver"] == "pinv compiled" and 0 < c["median_us"] < math.inf
     stack = data["stack"]

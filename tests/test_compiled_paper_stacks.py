@@ -113,3 +113,20 @@ def test_cooperative_sanding_compiled_rows_in_both_modes():
     np.testing.assert_allclose(q_c, q_py, rtol=0, atol=1e-9)
     for a, b in zip(c.info["qdd_levels"], c_py.info["qdd_levels"], strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-7, atol=1e-9)
+
+
+def test_polishing_compiled_rows_in_closed_loop():
+    """000 through its stack (ForceTask, the rpy FrameTask with backward drift and backward
+    target rates, posture): certified every tick, no failure, the Python rows' trajectory and
+    logged pose; with [resolver] compiled_tick (the whole tick compiled) it is refused."""
+    q_py, c_py = _run("polishing_sawyer.toml", 1.0, [])
+    q_c, c = _run("polishing_sawyer.toml", 1.0, ["controller.compiled=true",
+                                                 "controller.check_every=1"])  # fmt: skip
+    cs = c.rows.compiled
+    assert cs.ticks == cs.checks == 50 and cs.failures == 0
+    np.testing.assert_allclose(q_c, q_py, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(c.info["pose"], c_py.info["pose"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(c.info["gain"], c_py.info["gain"], rtol=1e-9, atol=1e-12)
+    with pytest.raises(ConfigError, match="controller.compiled"):
+        _run("polishing_sawyer.toml", 0.1, ["controller.compiled=true",
+                                            "resolver.compiled_tick=true"])  # fmt: skip

@@ -90,6 +90,11 @@ def build_closed_loop(cfg: Config, rcfg: ResolverConfig, record: bool = False):
         )
     controller = cls(plant.robot, params, resolver, plant_cfg.Ts, **tables)
     if rcfg.compiled_tick:
+        if getattr(params, "compiled", False):  # the whole tick, or its rows: one of them
+            raise ConfigError(
+                "controller.compiled",
+                "resolver.compiled_tick compiles the whole tick already; set one of the two",
+            )
         controller = _compiled(controller, cfg.scenario.controller)
     q0 = getattr(controller, "initial_q", None)  # a controller may start at its paper's q(0)
     if q0 is not None:

@@ -1,8 +1,8 @@
 """A controller's stack, solved each tick with Python rows or with rows from one compiled call.
 
-Every controller whose hierarchy is a :class:`stc.tasks.Stack` (the generic ``stack``, 001's
-``belt_grinding``, 002's ``cooperative_sanding`` with a stack per mode, 003's ``tracking``)
-takes the same two ``[controller]`` options:
+Every controller whose hierarchy is a :class:`stc.tasks.Stack` (the generic ``stack``, 000's
+``surface_treatment``, 001's ``belt_grinding``, 002's ``cooperative_sanding`` with a stack per
+mode, 003's ``tracking``) takes the same two ``[controller]`` options:
 
 - ``compiled`` (default ``false``): the rows of every level from one compiled C call
   (:class:`stc.codegen.stack_tick.CompiledStack`), with the pinv solve in the same call where

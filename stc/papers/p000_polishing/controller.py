@@ -32,6 +32,7 @@ import numpy as np
 
 from stc.controllers import register_controller
 from stc.controllers.base import AccelerationIntegrator, solution_info
+from stc.controllers.stack_solve import StackSolve, check_compiled_options
 from stc.errors import ConfigError, InputValueError, RunAborted
 from stc.gains import GainParams, SwitchingGain, chattering_band
 from stc.hierarchy import Resolver
@@ -65,8 +66,14 @@ class SurfaceTreatmentParams:
     circle_start_s: float = 2.0  # the reference waits at the start while contact settles
     center_offset: list[float] = field(default_factory=lambda: [-0.08, 0.0])  # m, from start
     fixed_point: bool = False  # 000 reorientation run: a fixed reference point
+    # the stack's rows from one compiled call, certified one tick in check_every
+    # (stc.controllers.stack_solve); the Python rows by default. Not with [resolver]
+    # compiled_tick, which compiles the whole tick.
+    compiled: bool = False
+    check_every: int = 100
 
     def __post_init__(self):
+        check_compiled_options(self.compiled, self.check_every)
         if len(self.Kc) != 3 or any(not (k > 0) for k in self.Kc):
             raise ConfigError("controller.Kc", f"needs 3 values > 0, got {self.Kc!r}")
         if len(self.gains.W) != 3:
@@ -96,11 +103,13 @@ class SurfaceTreatment:
         self.tracking = FrameTask("tool", params.K_Tp, params.K_Tv, **kw)  # 000 eq. (29)-(30)
         self.posture = PostureTask(params.K3p, params.K3v, target=params.q0)  # 000 eq. (31)
         self.stack = Stack([[self.force], [self.tracking], [self.posture]])
+        self.rows = StackSolve(self.stack, robot, params.compiled, params.check_every)
         self.info: dict = {}
 
     def reset(self, m: Measurement) -> None:
         self.integrator.reset(m.q, m.qd)
         self.stack.reset()
+        self.rows.reset()
         self.start = self.robot.pose(m.q)  # [x y z roll pitch yaw]
         self.t0 = m.t
         self.center = self.start[:2] + np.asarray(self.p.center_offset)
@@ -121,7 +130,7 @@ class SurfaceTreatment:
         if m.wrench is None:
             raise InputValueError("surface_treatment needs the F/T wrench (000 eq. (23)-(25))")
         self.tracking.set_target(self.reference(m.t))  # p_ref of 000 eq. (30)
-        hierarchy = self.stack.hierarchy(self.robot, m)  # 000 eq. (27), (29), (31)
+        hierarchy = self.rows.hierarchy(m)  # 000 eq. (27), (29), (31)
         sol = self.resolver.solve(hierarchy)
         if sol.level_ranks[0] < len(H_ROWS):
             # 000 section 4.4: L_g phi not full row rank (the resolver's own rank decision, the
@@ -133,13 +142,16 @@ class SurfaceTreatment:
                 "singular configuration, 000 section 4.4"
             )
         g = self.force.gain
+        # the compiled rows keep no pose in the task: the same rpy pose from the robot
+        pose = self.tracking.pose if self.rows.compiled is None else self.robot.pose(m.q)
         self.info = {
             **solution_info(sol),
+            **self.rows.info(),
             "phi": self.force.phi,
             "sigma": self.force.sigma,
             "gain": g,
             "band": chattering_band(g, self.Ts),  # 000 eq. (12)
-            "pose": self.tracking.pose,
+            "pose": pose,
             "pose_ref": self.tracking.target,
         }
         if not sol.found:
