@@ -199,7 +199,15 @@ def frame_rows(task: FrameTask, kin: Kinematics) -> TaskRows:
     rows = [int(i) for i in task.rows]
     rpy_target = task.orientation == "rpy"
 
-    def pack(t: TaskBase, robot: Robot, m: Measurement, out: np.ndarray) -> None:
+    def pack_plain(t: TaskBase, robot: Robot, m: Measurement, out: np.ndarray) -> None:
+        assert isinstance(t, FrameTask)  # the hot path of a plain frame task: no branches
+        if t.target is None:
+            raise StateError(f"task {t.name!r}: no target; call set_target(pose) first")
+        out[0:16] = t.target.reshape(16)  # row-major, as the graph reads it
+        out[16:22], out[22:28] = t.v_ref, t.a_ref
+        out[28:34], out[34:40] = t.kp, t.kd  # a scalar gain broadcasts
+
+    def pack_options(t: TaskBase, robot: Robot, m: Measurement, out: np.ndarray) -> None:
         assert isinstance(t, FrameTask)
         if t.target is None:
             raise StateError(f"task {t.name!r}: no target; call set_target(pose) first")
@@ -218,6 +226,7 @@ def frame_rows(task: FrameTask, kin: Kinematics) -> TaskRows:
         if switching:
             out[40:46] = t.u_plus  # a scalar broadcasts
 
+    pack = pack_options if rpy_target or backward or switching else pack_plain
     if not backward:
         return TaskRows(A[rows, :], b[rows], None, None, p, pack)
 

@@ -278,7 +278,8 @@ class CompiledStack:
         h = self.compiled_rows(m)
         if h is not None and not check:
             self.last_compiled = True
-            self._store(self._last_out)
+            if self._keeps:
+                self._store(self._last_out)
             return h
         return self._certify(h, m)
 
@@ -300,7 +301,8 @@ class CompiledStack:
         if sol is None:  # a row is not finite: the Python rows answer
             return resolver.solve(self._certify(None, m))
         self.last_compiled = True
-        self._store(out)
+        if self._keeps:
+            self._store(out)
         return sol
 
     def _store(self, out: np.ndarray) -> None:
