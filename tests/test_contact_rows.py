@@ -118,3 +118,22 @@ def test_discrete_switching_is_refused(make, tmp_path):
     with pytest.raises(NotCompilable, match="switching"):
         CompiledStack(Stack([[make()], [PostureTask(1.0, 2.0)]]), get_robot("panda"),
                       cache_dir=tmp_path)  # fmt: skip
+
+
+def test_planes_changed_in_number_after_the_build_are_a_typed_error(tmp_path):
+    """The graph has a row per plane: other planes of the same number are read at once (they
+    are parameters); another number is a ShapeError naming the task, not a broadcast error."""
+    from stc.errors import ShapeError
+
+    robot = get_robot("panda")
+    planes = PlaneTask(PC_GRAD, [0.0, 0.3, 0.5, -0.2], K=0.1, u_plus=1.5, name="planes")
+    twin = PlaneTask(PC_GRAD, [0.0, 0.3, 0.5, -0.2], K=0.1, u_plus=1.5, name="planes")
+    cs = CompiledStack(Stack([[planes], [PostureTask(1.0, 2.0)]]), robot, cache_dir=tmp_path)
+    ref_stack = Stack([[twin], [PostureTask(1.0, 2.0)]])
+    m = _measurements(robot, 1)[0]
+    for t in (planes, twin):
+        t.normals, t.offsets = -PC_GRAD, np.array([0.1, 0.2, 0.3, 0.4])
+    assert rows_disagreement(cs.compiled_rows(m), ref_stack.hierarchy(robot, m)) <= RTOL
+    planes.normals, planes.offsets = PC_GRAD[:3], np.zeros(3)
+    with pytest.raises(ShapeError, match="'planes'"):
+        cs.compiled_rows(m)

@@ -18,6 +18,7 @@ import numpy as np
 
 from stc.codegen.stack_rows import Kinematics, TaskRows, _pos, _refuse_options
 from stc.codegen.stack_rows import register_rows_compiler as register
+from stc.errors import ShapeError
 from stc.measurement import Measurement
 from stc.robot import Robot
 from stc.rotations import quat_matrix
@@ -114,6 +115,9 @@ def plane_rows(task: PlaneTask, kin: Kinematics) -> TaskRows:
 
     def pack(t: TaskBase, robot: Robot, m: Measurement, out: np.ndarray) -> None:
         assert isinstance(t, PlaneTask)
+        if t.normals.shape != (k, 3) or t.offsets.shape != (k,):  # the graph's row count
+            raise ShapeError(f"task {t.name!r} normals, offsets (compiled for {k} planes)",
+                             f"({k}, 3), ({k},)", t.normals.shape + t.offsets.shape)  # fmt: skip
         out[: 3 * k], out[3 * k : 4 * k] = t.normals.reshape(3 * k), t.offsets
         out[4 * k], out[4 * k + 1] = t.K, 0.0 if t.u_plus is None else t.u_plus
 
