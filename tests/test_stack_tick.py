@@ -9,7 +9,7 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from stc.codegen.stack_rows import log3_sx
+from stc.codegen.frame_rows import log3_sx
 from stc.codegen.stack_tick import RTOL, CompiledStack, rows_disagreement
 from stc.errors import ConfigError, InputValueError, NotCompilable
 from stc.gains import GainParams, SwitchingGain

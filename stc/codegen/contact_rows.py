@@ -16,7 +16,7 @@ from __future__ import annotations
 import casadi as ca
 import numpy as np
 
-from stc.codegen.stack_rows import Kinematics, TaskRows, _pos, _refuse_options
+from stc.codegen.stack_rows import Kinematics, TaskRows, pos_sx, refuse_options
 from stc.codegen.stack_rows import register_rows_compiler as register
 from stc.errors import ShapeError
 from stc.measurement import Measurement
@@ -42,7 +42,7 @@ def _keep_row(t: TaskBase, values: np.ndarray) -> None:
 def approach_rows(task: ApproachTask, kin: Kinematics) -> TaskRows:
     """002 eq. (10)-(11), (18): ``phi_d = eps_d - d - K_d1 d_dot``, ``d_dot = -n^T J_v qd``,
     the row ``K_d1 n^T J_v qdd = -u+`` while ``phi_d > 0``; ``p = [d, n(3), eps_d, K_d1, u+]``."""
-    _refuse_options(task, {"switching": task.switching}, PAPER)
+    refuse_options(task, {"switching": task.switching}, PAPER)
     p = ca.SX.sym(f"p_{task.name}", 7)
     d, n, eps_d, K, u = p[0], p[1:4], p[4], p[5], p[6]
     nJ = ca.mtimes(n.T, kin.frame(task.frame)[1][:3, :])  # J_v: world and analytic alike
@@ -57,7 +57,7 @@ def approach_rows(task: ApproachTask, kin: Kinematics) -> TaskRows:
         out[4], out[5], out[6] = t.eps_d, t.K_d1, t.u_plus
 
     kept = ca.vertcat(phi, eps_d - d, -d_dot, Lg.T)  # phi, value, rate, Lg_phi
-    return TaskRows(Lg, -u * ca.DM.ones(1), _pos(phi), kept, p, pack, _keep_row)
+    return TaskRows(Lg, -u * ca.DM.ones(1), pos_sx(phi), kept, p, pack, _keep_row)
 
 
 @register(BoundaryTask)
@@ -65,7 +65,7 @@ def boundary_rows(task: BoundaryTask, kin: Kinematics) -> TaskRows:
     """002 eq. (12)-(15), (18): ``phi_b = sigma_b + K_b1 C^T R_w^T J_v qd``, the row ``K_b1 C^T
     R_w^T J_v qdd = -u+`` while ``phi_b > 0``; ``p = [R_w(9, row-major), o_w(3), p_c(3),
     axes(3), m, K_b1, u+]``."""
-    _refuse_options(task, {"switching": task.switching}, PAPER)
+    refuse_options(task, {"switching": task.switching}, PAPER)
     p = ca.SX.sym(f"p_{task.name}", 23)
     R_w, o_w = ca.reshape(p[0:9], 3, 3).T, p[9:12]
     center, axes, m, K, u = p[12:15], p[15:18], p[18], p[19], p[20]
@@ -91,7 +91,7 @@ def boundary_rows(task: BoundaryTask, kin: Kinematics) -> TaskRows:
         out[18], out[19], out[20] = t.m, t.K_b1, t.u_plus
 
     kept = ca.vertcat(phi, sigma, sigma_dot, (K * row).T)  # phi, value, rate, Lg_phi
-    return TaskRows(K * row, -u * ca.DM.ones(1), _pos(phi), kept, p, pack, _keep_row)
+    return TaskRows(K * row, -u * ca.DM.ones(1), pos_sx(phi), kept, p, pack, _keep_row)
 
 
 @register(PlaneTask)
@@ -99,7 +99,7 @@ def plane_rows(task: PlaneTask, kin: Kinematics) -> TaskRows:
     """003 eq. (25) on ``sigma = N p - c`` (003 eq. (32)-(35) for the canvas): ``phi = sigma +
     K N J_v qd``; rows ``K N J_v qdd = -u+`` while ``phi > 0`` (002 eq. (17)), or in velocity
     form ``K N J_v qd <= -sigma`` (003 eq. (17)); ``p = [N(3 k, row-major), c(k), K, u+]``."""
-    _refuse_options(task, {"switching": task.switching}, PAPER)
+    refuse_options(task, {"switching": task.switching}, PAPER)
     k = task.offsets.size
     p = ca.SX.sym(f"p_{task.name}", 4 * k + 2)
     N, c, K, u = ca.reshape(p[: 3 * k], 3, k).T, p[3 * k : 4 * k], p[4 * k], p[4 * k + 1]
@@ -109,9 +109,9 @@ def plane_rows(task: PlaneTask, kin: Kinematics) -> TaskRows:
     phi = sigma + K * ca.mtimes(G, kin.qd)  # 003 eq. (25)
     if task.form == "velocity":
         b = -sigma  # 003 eq. (17): phi <= 0 on the commanded qd
-        act = _pos(phi) if task.activation == "violated" else ca.DM.ones(k)
+        act = pos_sx(phi) if task.activation == "violated" else ca.DM.ones(k)
     else:
-        b, act = -u * ca.DM.ones(k), _pos(phi)  # 002 eq. (17)
+        b, act = -u * ca.DM.ones(k), pos_sx(phi)  # 002 eq. (17)
 
     def pack(t: TaskBase, robot: Robot, m: Measurement, out: np.ndarray) -> None:
         assert isinstance(t, PlaneTask)

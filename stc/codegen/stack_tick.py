@@ -39,6 +39,7 @@ import casadi as ca
 import numpy as np
 
 import stc.codegen.contact_rows  # noqa: F401 - registers the contact tasks' compilers
+import stc.codegen.frame_rows  # noqa: F401 - registers FrameTask's compiler
 from stc.codegen.compile import CompiledFunction, compile_library, generate_source
 from stc.codegen.stack_certificate import RTOL, changed, rows_disagreement, snapshot
 from stc.codegen.stack_rows import Kinematics, TaskRows, task_rows
