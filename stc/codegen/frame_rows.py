@@ -123,26 +123,19 @@ def frame_rows(task: FrameTask, kin: Kinematics) -> TaskRows:
     else:  # the frame's axes: R^T per 3-block
         A, b = Jl, ca.vertcat(ca.mtimes(R.T, r[:3]), ca.mtimes(R.T, r[3:]))
     rows = [int(i) for i in task.rows]
-    rpy_target = task.orientation == "rpy"
+    target = slice(0, 6 if task.orientation == "rpy" else 16)  # [x y z r p y] or T row-major
 
     def pack_plain(t: TaskBase, robot: Robot, m: Measurement, out: np.ndarray) -> None:
-        assert isinstance(t, FrameTask)  # the hot path of a plain frame task: no branches
+        assert isinstance(t, FrameTask)
         if t.target is None:
             raise StateError(f"task {t.name!r}: no target; call set_target(pose) first")
-        out[0:16] = t.target.reshape(16)  # row-major, as the graph reads it
+        out[target] = t.target.reshape(-1)  # row-major, as the graph reads it
         out[16:22], out[22:28] = t.v_ref, t.a_ref
         out[28:34], out[34:40] = t.kp, t.kd  # a scalar gain broadcasts
 
     def pack_options(t: TaskBase, robot: Robot, m: Measurement, out: np.ndarray) -> None:
+        pack_plain(t, robot, m, out)
         assert isinstance(t, FrameTask)
-        if t.target is None:
-            raise StateError(f"task {t.name!r}: no target; call set_target(pose) first")
-        if rpy_target:
-            out[0:6] = t.target  # [x y z roll pitch yaw]
-        else:
-            out[0:16] = t.target.reshape(16)  # row-major, as the graph reads it
-        out[16:22], out[22:28] = t.v_ref, t.a_ref
-        out[28:34], out[34:40] = t.kp, t.kd  # a scalar gain broadcasts
         if backward:
             assert t.d_J is not None
             prev = t.d_J.prev
@@ -152,7 +145,7 @@ def frame_rows(task: FrameTask, kin: Kinematics) -> TaskRows:
         if switching:
             out[40:46] = t.u_plus  # a scalar broadcasts
 
-    pack = pack_options if rpy_target or backward or switching else pack_plain
+    pack = pack_options if backward or switching else pack_plain  # no branch for a plain task
     if not backward:
         return TaskRows(A[rows, :], b[rows], None, None, p, pack)
 
